@@ -1,0 +1,198 @@
+"""Trajectory storage and vectorised Progress-Field tuple sampling.
+
+All trajectories live in one preallocated ``(capacity, D)`` float32 array
+(about ``4 * D`` bytes per stored step); per-trajectory offsets, lengths,
+outcomes and task ids sit in small side arrays. Trajectories are kept
+contiguous and evicted oldest-first (FIFO by trajectory) when space runs out.
+
+Sampling follows METHOD.md "Training tuples": ``t`` uniform over all stored
+transitions, ``t+ = min(t + H, g)``, ``g = T`` (the terminal, for successes and
+failures alike), and a subgoal ``u`` uniform in ``t+ < u < g`` where one exists.
+Each draw is a handful of numpy calls on the whole batch (``searchsorted`` over a
+cumulative count of transitions), so its cost does not grow with the buffer.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from pfrl_gym.data.trajectory import TaskKey, Trajectory, check_finite
+
+__all__ = ["TrajectoryBuffer", "TupleBatch"]
+
+
+@dataclass
+class TupleBatch:
+    """Storage indices (rows of :attr:`TrajectoryBuffer.observations`) and labels of one sampled batch.
+
+    :param t: current step ``o_t``.
+    :param t_next: ``o_{t+}`` after one chunk.
+    :param u: auxiliary subgoal ``o_u`` (only meaningful where ``has_subgoal``).
+    :param g: terminal ``o_g`` of the same trajectory.
+    :param chunks_to_goal: ``d(t, g) = (g - t) / H``.
+    :param chunks_to_subgoal: ``d(t, u) = (u - t) / H``.
+    :param next_is_goal: ``t+ == g`` (the bootstrap target is then exactly 0).
+    :param has_subgoal: a ``u`` with ``t+ < u < g`` exists.
+    :param success: outcome of each sample's trajectory.
+    :param task: integer task index of each sample (see :attr:`TrajectoryBuffer.tasks`).
+    """
+
+    t: np.ndarray
+    t_next: np.ndarray
+    u: np.ndarray
+    g: np.ndarray
+    chunks_to_goal: np.ndarray
+    chunks_to_subgoal: np.ndarray
+    next_is_goal: np.ndarray
+    has_subgoal: np.ndarray
+    success: np.ndarray
+    task: np.ndarray
+
+
+class TrajectoryBuffer:
+    """Bounded FIFO store of trajectories with uniform transition sampling.
+
+    :param feature_dim: ``D``, the length of every stored observation vector.
+    :param capacity: maximum number of stored observation vectors (steps, terminals included).
+    :param chunk_size: ``H``: stored steps per action chunk.
+    """
+
+    def __init__(self, feature_dim: int, capacity: int = 1_000_000, chunk_size: int = 1):
+        if chunk_size <= 0:
+            raise ValueError(f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}")
+        if feature_dim <= 0:
+            raise ValueError(f"feature_dim must be positive, got {feature_dim}")
+        if capacity < 2:
+            raise ValueError(f"capacity must hold at least one transition (2 steps), got {capacity}")
+        self.feature_dim = int(feature_dim)
+        self.capacity = int(capacity)
+        self.chunk_size = int(chunk_size)
+        self.observations = np.zeros((self.capacity, self.feature_dim), dtype=np.float32)
+        self.tasks: list[TaskKey] = []  # task index -> task key
+        self._task_index: dict[TaskKey, int] = {}
+        # FIFO of stored trajectories: (start row, number of rows, success, task index)
+        self._slots: deque[tuple[int, int, bool, int]] = deque()
+        self._write = 0
+        self._index_cache: tuple[np.ndarray, ...] | None = None
+        self.num_added = 0
+
+    # ------------------------------------------------------------------ storage
+    def __len__(self) -> int:
+        """Number of stored trajectories."""
+        return len(self._slots)
+
+    @property
+    def num_transitions(self) -> int:
+        return sum(rows - 1 for _, rows, _, _ in self._slots)
+
+    @property
+    def num_steps(self) -> int:
+        """Stored observation vectors (each transition plus each trajectory's terminal)."""
+        return sum(rows for _, rows, _, _ in self._slots)
+
+    def task_index(self, task: TaskKey) -> int:
+        """Integer index of ``task``, registering it on first sight."""
+        if task not in self._task_index:
+            self._task_index[task] = len(self.tasks)
+            self.tasks.append(task)
+        return self._task_index[task]
+
+    def add(self, trajectory: Trajectory) -> None:
+        """Store a trajectory, evicting the oldest ones if needed."""
+        observations = trajectory.observations
+        if observations.shape[1] != self.feature_dim:
+            raise ValueError(
+                f"trajectory observations have dimension {observations.shape[1]}, but this buffer stores "
+                f"vectors of dimension {self.feature_dim}; flatten observations the same way for every trajectory"
+            )
+        check_finite(observations, "trajectory observations")
+        rows = len(observations)
+        if rows > self.capacity:
+            raise ValueError(f"a trajectory of {rows} steps does not fit a buffer of capacity {self.capacity}")
+        start = self._write if self._write + rows <= self.capacity else 0
+        while self._slots and self._overlaps(self._slots[0], start, rows):
+            self._slots.popleft()
+        self.observations[start : start + rows] = observations
+        self._slots.append((start, rows, trajectory.success, self.task_index(trajectory.task)))
+        self._write = start + rows
+        self._index_cache = None
+        self.num_added += 1
+
+    @staticmethod
+    def _overlaps(slot: tuple[int, int, bool, int], start: int, rows: int) -> bool:
+        slot_start, slot_rows = slot[0], slot[1]
+        return slot_start < start + rows and start < slot_start + slot_rows
+
+    def trajectories(self) -> list[tuple[np.ndarray, bool, TaskKey]]:
+        """Stored ``(observations, success, task)`` in insertion order (views, not copies)."""
+        return [(self.observations[s : s + n], ok, self.tasks[k]) for s, n, ok, k in self._slots]
+
+    # ----------------------------------------------------------------- sampling
+    def _index(self) -> tuple[np.ndarray, ...]:
+        if self._index_cache is None:
+            slots = np.array([(s, n, ok, k) for s, n, ok, k in self._slots], dtype=np.int64).reshape(-1, 4)
+            transitions = slots[:, 1] - 1
+            self._index_cache = (slots[:, 0], transitions, np.cumsum(transitions), slots[:, 2].astype(bool), slots[:, 3])
+        return self._index_cache
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> TupleBatch:
+        """Draw ``batch_size`` tuples ``(t, t+, u, g)`` uniformly over stored transitions."""
+        if not self._slots:
+            raise ValueError("cannot sample from an empty buffer: add trajectories first (add_trajectory)")
+        starts, transitions, cumulative, success, task = self._index()
+        draw = rng.integers(0, cumulative[-1], size=batch_size)
+        which = np.searchsorted(cumulative, draw, side="right")
+        step = draw - (cumulative[which] - transitions[which])  # t within its trajectory, 0 <= t < T
+        terminal = transitions[which]  # g = T
+        step_next = np.minimum(step + self.chunk_size, terminal)
+        # u uniform over the open interval (t+, g); absent when it is empty
+        gap = terminal - step_next - 1
+        has_subgoal = gap > 0
+        subgoal = step_next + 1 + (rng.random(batch_size) * np.maximum(gap, 1)).astype(np.int64)
+        subgoal = np.where(has_subgoal, subgoal, terminal)
+        base = starts[which]
+        return TupleBatch(
+            t=base + step,
+            t_next=base + step_next,
+            u=base + subgoal,
+            g=base + terminal,
+            chunks_to_goal=((terminal - step) / self.chunk_size).astype(np.float32),
+            chunks_to_subgoal=((subgoal - step) / self.chunk_size).astype(np.float32),
+            next_is_goal=step_next == terminal,
+            has_subgoal=has_subgoal,
+            success=success[which],
+            task=task[which],
+        )
+
+    # ------------------------------------------------------------- persistence
+    def state_dict(self) -> dict:
+        """Compact state (only the stored rows), loadable with ``torch.load(weights_only=True)`` once tensorised."""
+        rows = [self.observations[s : s + n] for s, n, _, _ in self._slots]
+        return {
+            "feature_dim": self.feature_dim,
+            "capacity": self.capacity,
+            "chunk_size": self.chunk_size,
+            "tasks": list(self.tasks),
+            "observations": np.concatenate(rows) if rows else np.zeros((0, self.feature_dim), np.float32),
+            "lengths": np.array([n for _, n, _, _ in self._slots], dtype=np.int64),
+            "success": np.array([ok for _, _, ok, _ in self._slots], dtype=bool),
+            "task": np.array([k for _, _, _, k in self._slots], dtype=np.int64),
+            "num_added": self.num_added,
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: dict) -> TrajectoryBuffer:
+        buffer = cls(int(state["feature_dim"]), int(state["capacity"]), int(state["chunk_size"]))
+        for task in state["tasks"]:
+            buffer.task_index(task)
+        offset = 0
+        observations = np.asarray(state["observations"], dtype=np.float32)
+        for rows, ok, k in zip(state["lengths"], state["success"], state["task"], strict=True):
+            rows = int(rows)
+            buffer.add(Trajectory(observations[offset : offset + rows], bool(ok), buffer.tasks[int(k)]))
+            offset += rows
+        buffer.num_added = int(state["num_added"])
+        return buffer

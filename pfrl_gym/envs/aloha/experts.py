@@ -1,0 +1,212 @@
+"""Scripted experts for the ALOHA tasks: timed phases of end-effector goals, tracked in closed loop.
+
+Each expert plans a list of :class:`Phase` at ``reset`` (ACT's scripted policies in
+spirit: approach, descend, grasp, carry, meet, release). A phase lasts a fixed number
+of control steps and gives one :class:`ArmGoal` per arm, recomputed from the current
+observation at every step, so the approach follows the object while it sits on the
+table. The action moves each EE target straight at its goal at a bounded speed
+(a saturated proportional controller), which also undoes action noise added by
+:func:`pfrl_gym.envs.make_expert`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from pfrl_gym.envs.aloha.tasks import ACTION_DIM_PER_ARM, ARMS
+
+__all__ = ["ArmGoal", "Phase", "BimanualPhaseExpert", "TransferCubeExpert", "InsertionExpert", "quat_y", "quat_x"]
+
+OPEN, CLOSED = 1.0, -1.0
+
+
+def quat_x(angle: float) -> np.ndarray:
+    """World-frame rotation of ``angle`` radians about x, as a (w, x, y, z) quaternion."""
+    return np.array([np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0])
+
+
+def quat_y(angle: float) -> np.ndarray:
+    """World-frame rotation of ``angle`` radians about y (for the left arm, positive pitches its fingers down)."""
+    return np.array([np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0])
+
+
+def _compose(first: np.ndarray, then: np.ndarray) -> np.ndarray:
+    """The rotation ``first`` followed by the world-frame rotation ``then``."""
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, then, first)
+    return out
+
+
+def _shorten(vector: np.ndarray, limit: float) -> np.ndarray:
+    """``vector`` scaled down to norm ``limit`` if it is longer."""
+    norm = float(np.linalg.norm(vector))
+    return vector if norm <= limit else vector * (limit / norm)
+
+
+def _rotation_between(current: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """World-frame rotation vector taking quaternion ``current`` to ``target`` (the short way round)."""
+    inverse, error, rotvec = np.empty(4), np.empty(4), np.empty(3)
+    mujoco.mju_negQuat(inverse, current / np.linalg.norm(current))
+    mujoco.mju_mulQuat(error, target, inverse)
+    if error[0] < 0:
+        error = -error
+    mujoco.mju_quat2Vel(rotvec, error, 1.0)
+    return rotvec
+
+
+@dataclass(frozen=True)
+class ArmGoal:
+    """Where one arm's EE target should go: position (m), orientation (w, x, y, z), gripper (-1 closed, +1 open)."""
+
+    position: np.ndarray
+    quat: np.ndarray
+    gripper: float
+
+
+GoalFn = Callable[[dict[str, np.ndarray]], tuple[ArmGoal, ArmGoal]]
+
+
+@dataclass(frozen=True)
+class Phase:
+    """``steps`` control steps towards the (left, right) goals that ``goals(obs_parts)`` returns.
+
+    ``speed`` is the fraction of the env's maximum EE speed used in this phase. With
+    ``track`` the goals are recomputed from every observation (to follow an object
+    lying on the table); otherwise they are computed once, when the phase starts.
+    """
+
+    name: str
+    steps: int
+    goals: GoalFn
+    speed: float = 1.0
+    track: bool = False
+
+
+class BimanualPhaseExpert:
+    """Runs a phase plan; subclasses write :meth:`plan`.
+
+    :param env: an ALOHA env (possibly wrapped); its unwrapped env gives the observation layout and action scales.
+    """
+
+    def __init__(self, env: gym.Env):
+        unwrapped = env.unwrapped
+        if not hasattr(unwrapped, "obs_slices"):
+            raise ValueError(f"{type(self).__name__} needs an ALOHA env from pfrl_gym.envs.aloha, got {type(unwrapped).__name__}")
+        self.obs_slices: dict[str, slice] = unwrapped.obs_slices
+        self.translation_scale = float(unwrapped.translation_scale)
+        self.rotation_scale = float(unwrapped.rotation_scale)
+        self._phases: list[Phase] = []
+        self._phase_ends = np.zeros(0, dtype=int)
+        self._t = 0
+        self._held_goals: tuple[ArmGoal, ArmGoal] | None = None
+        self._previous_phase = -1
+
+    def parts(self, observation: np.ndarray) -> dict[str, np.ndarray]:
+        """The observation split into its named parts (float64)."""
+        observation = np.asarray(observation, dtype=np.float64)
+        return {name: observation[part] for name, part in self.obs_slices.items()}
+
+    def plan(self, parts: dict[str, np.ndarray]) -> list[Phase]:
+        """The episode's phases, from the first observation."""
+        raise NotImplementedError
+
+    @property
+    def plan_steps(self) -> int:
+        """Control steps the whole plan takes."""
+        return int(self._phase_ends[-1]) if len(self._phase_ends) else 0
+
+    @property
+    def phase_index(self) -> int:
+        """Index of the phase the next action belongs to (the last one once the plan is over)."""
+        return min(int(np.searchsorted(self._phase_ends, self._t, side="right")), len(self._phases) - 1)
+
+    @property
+    def phase(self) -> Phase:
+        return self._phases[self.phase_index]
+
+    def reset(self, observation: np.ndarray, info: dict) -> None:
+        self._phases = self.plan(self.parts(observation))
+        self._phase_ends = np.cumsum([phase.steps for phase in self._phases])
+        self._t = 0
+        self._held_goals = None
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        if not self._phases:
+            raise ValueError("call expert.reset(observation, info) after env.reset before expert.act")
+        index = self.phase_index
+        phase = self._phases[index]
+        parts = self.parts(observation)
+        phase_start = self._t == 0 or index != self._previous_phase
+        if phase.track or phase_start:
+            self._held_goals = phase.goals(parts)
+        self._previous_phase = index
+        action = np.zeros(len(ARMS) * ACTION_DIM_PER_ARM)
+        for k, (arm, goal) in enumerate(zip(ARMS, self._held_goals)):
+            block = action[k * ACTION_DIM_PER_ARM : (k + 1) * ACTION_DIM_PER_ARM]
+            translation = goal.position - parts[f"{arm}_ee_pos"]
+            block[:3] = _shorten(translation, phase.speed * self.translation_scale) / self.translation_scale
+            rotation = _rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
+            block[3:6] = _shorten(rotation, phase.speed * self.rotation_scale) / self.rotation_scale
+            block[6] = goal.gripper
+        self._t += 1
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
+class TransferCubeExpert(BimanualPhaseExpert):
+    """Right arm grasps the cube from above, lifts it to a meeting point; the left arm takes it over.
+
+    :param env: an ``AlohaTransferCube`` env.
+    :param pitch: downward pitch of the right gripper while picking (radians).
+    """
+
+    meet_point = np.array([0.0, 0.5, 0.25])
+    above = 0.08  # approach height over the cube
+    grasp_height = 0.012  # EE target above the cube centre when grasping (keeps the fingertips off the table)
+    left_reach = 0.028  # how far the left EE target stops short of the cube centre along x
+
+    def __init__(self, env: gym.Env, pitch: float = np.pi / 3):
+        super().__init__(env)
+        self.pitch = float(pitch)
+
+    def plan(self, parts: dict[str, np.ndarray]) -> list[Phase]:
+        right_pick = quat_y(-self.pitch)
+        left_meet = quat_x(np.pi / 2)
+        left_wait = ArmGoal(self.meet_point - np.array([0.12, 0.0, 0.0]), left_meet, OPEN)
+        right_meet = self.meet_point + np.array([0.0, 0.0, 0.0])
+        right_away = self.meet_point + np.array([0.15, 0.0, 0.05])
+
+        def cube(p: dict[str, np.ndarray]) -> np.ndarray:
+            return p["red_box_joint_pos"]
+
+        def right_at_cube(p: dict[str, np.ndarray], height: float, gripper: float) -> ArmGoal:
+            return ArmGoal(cube(p) + np.array([0.0, 0.0, height]), right_pick, gripper)
+
+        def left_at_cube(p: dict[str, np.ndarray], gripper: float) -> ArmGoal:
+            return ArmGoal(cube(p) - np.array([self.left_reach, 0.0, 0.0]), left_meet, gripper)
+
+        def left_here(p: dict[str, np.ndarray]) -> ArmGoal:
+            return ArmGoal(p["left_ee_pos"], p["left_ee_quat"], CLOSED)
+
+        right_hold = ArmGoal(right_meet, right_pick, CLOSED)
+        return [
+            Phase("approach", 40, lambda p: (left_wait, right_at_cube(p, self.above, OPEN)), track=True),
+            Phase("descend", 20, lambda p: (left_wait, right_at_cube(p, self.grasp_height, OPEN)), 0.6, track=True),
+            Phase("grasp", 15, lambda p: (left_wait, right_at_cube(p, self.grasp_height, CLOSED))),
+            Phase("lift", 45, lambda p: (left_wait, right_hold), 0.6),
+            Phase("left_reach", 25, lambda p: (left_at_cube(p, OPEN), right_hold), 0.5, track=True),
+            Phase("left_grasp", 15, lambda p: (left_at_cube(p, CLOSED), right_hold)),
+            Phase("release", 10, lambda p: (left_here(p), ArmGoal(right_meet, right_pick, OPEN))),
+            Phase("retreat", 30, lambda p: (left_here(p), ArmGoal(right_away, right_pick, OPEN)), 0.5),
+        ]
+
+
+class InsertionExpert(BimanualPhaseExpert):
+    """Left arm grasps the socket, right arm the peg; both lift, align on one axis and push the peg in."""
+
+    def plan(self, parts: dict[str, np.ndarray]) -> list[Phase]:
+        raise NotImplementedError

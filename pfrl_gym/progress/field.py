@@ -1,0 +1,513 @@
+"""The Progress Field facade: head, target head, prototypes, buffer and optimiser in one object.
+
+A usage sketch (features are raw observation vectors unless an ``encoder`` is given)::
+
+    pf = ProgressField(feature_dim=4)
+    pf.add_trajectory(observations, success=True, task="reach")
+    for _ in range(1000):
+        metrics = pf.update(batch_size=256)           # one step on L_PF (eq. pf_loss)
+    adv = pf.advantage(observations, task="reach", success=False)  # eq. progress_advantage
+
+Features and observations: the buffer stores observation vectors; every
+``update``/``advantage``/``value`` call turns them into features ``h`` with the given
+``encoder`` (a torch callable run without gradient, e.g. a policy trunk), so the field
+always reads the *current* policy's representation (the paper re-extracts ``h`` at
+every step). Without an encoder the observation vector is the feature.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pfrl_gym.data.buffer import TrajectoryBuffer, TupleBatch
+from pfrl_gym.data.trajectory import TaskKey, Trajectory, check_finite
+from pfrl_gym.progress.baselines import DirectScalarHead, MLPReadoutHead
+from pfrl_gym.progress.head import ProgressFieldHead, ValueHead
+from pfrl_gym.progress.losses import expectile_td_loss, goal_contrastive_loss, step_calibration_loss, td_residual
+from pfrl_gym.progress.prototypes import GoalPrototypes
+
+__all__ = ["ProgressField", "ProgressFieldConfig", "LOSS_TERMS", "ABLATIONS", "Encoder"]
+
+Encoder = Callable[[torch.Tensor], torch.Tensor]
+
+#: switchable terms of eq. pf_loss: "td" and "step" act on the goal branch and, with
+#: "sub", on the subgoal branch too; "con" is the goal InfoNCE.
+LOSS_TERMS = ("td", "step", "con", "sub")
+#: the paper's ablations (Table "Progress Field training objectives") by name
+ABLATIONS: dict[str, tuple[str, ...]] = {
+    "full": ("td", "step", "con", "sub"),
+    "no_td": ("step", "con", "sub"),
+    "no_step": ("td", "con", "sub"),
+    "no_con": ("td", "step", "sub"),
+    "no_sub": ("td", "step", "con"),
+    "td_only": ("td",),
+}
+HEADS = {"field": ProgressFieldHead, "scalar": DirectScalarHead, "readout": MLPReadoutHead}
+
+
+@dataclass
+class ProgressFieldConfig:
+    """Everything needed to rebuild a :class:`ProgressField` (saved with it)."""
+
+    feature_dim: int
+    chunk_size: int = 1
+    embed_dim: int = 32
+    hidden_dim: int = 512
+    n_blocks: int = 2
+    expectile: float = 0.7
+    contrastive_temperature: float = 0.05
+    lambda_sub: float = 1.0
+    target_tau: float = 0.005
+    lr: float = 3e-4
+    weight_decay: float = 1e-2
+    prototype_momentum: float = 0.95
+    losses: tuple[str, ...] = LOSS_TERMS
+    head: str = "field"
+    capacity: int = 1_000_000
+    observation_dim: int | None = None
+    seed: int = 0
+
+
+class ProgressField:
+    """Goal-conditioned value geometry ``V(o_t, o_g) = -||Phi(h_t) - Phi(h_g)||`` and its training.
+
+    :param feature_dim: size of the features ``h`` the head reads (the encoder's output size,
+        or the observation size without an encoder).
+    :param chunk_size: ``H``, stored steps per action chunk: ``t+ = t + H``, ``d = (g - t) / H``.
+    :param embed_dim: progress-space size (32).
+    :param hidden_dim: residual MLP width (512).
+    :param n_blocks: residual blocks of the head.
+    :param expectile: ``tau`` of the expectile TD loss (0.7).
+    :param contrastive_temperature: ``alpha`` of goal InfoNCE (0.05).
+    :param lambda_sub: weight of the subgoal branch (1.0).
+    :param target_tau: soft-update rate of the target head (0.005).
+    :param lr: AdamW learning rate.
+    :param weight_decay: AdamW weight decay.
+    :param prototype_momentum: EMA momentum of the goal prototypes.
+    :param losses: enabled terms, a subset of :data:`LOSS_TERMS` or a key of :data:`ABLATIONS`;
+        ``None`` enables every term the head supports.
+    :param head: ``"field"`` (the Progress Field), ``"scalar"`` (direct scalar prediction) or
+        ``"readout"`` (MLP readout on the projection).
+    :param capacity: buffer size in stored steps.
+    :param observation_dim: size of stored observation vectors; taken from the first trajectory if ``None``.
+    :param device: torch device of the head.
+    :param seed: seeds the head initialisation, the prototypes and tuple sampling.
+    """
+
+    def __init__(
+        self,
+        feature_dim: int,
+        chunk_size: int = 1,
+        embed_dim: int = 32,
+        hidden_dim: int = 512,
+        n_blocks: int = 2,
+        expectile: float = 0.7,
+        contrastive_temperature: float = 0.05,
+        lambda_sub: float = 1.0,
+        target_tau: float = 0.005,
+        lr: float = 3e-4,
+        weight_decay: float = 1e-2,
+        prototype_momentum: float = 0.95,
+        losses: Sequence[str] | str | None = None,
+        head: str = "field",
+        capacity: int = 1_000_000,
+        observation_dim: int | None = None,
+        device: torch.device | str = "cpu",
+        seed: int = 0,
+    ):
+        if chunk_size <= 0:
+            raise ValueError(f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}")
+        if feature_dim <= 0:
+            raise ValueError(f"feature_dim must be positive, got {feature_dim}")
+        if head not in HEADS:
+            raise ValueError(f"unknown progress head {head!r}; choose one of {sorted(HEADS)}")
+        if not 0.0 < expectile < 1.0:
+            raise ValueError(f"expectile must be in (0, 1), got {expectile}")
+        supports_contrastive = HEADS[head].supports_contrastive
+        self.config = ProgressFieldConfig(
+            feature_dim=int(feature_dim),
+            chunk_size=int(chunk_size),
+            embed_dim=embed_dim,
+            hidden_dim=hidden_dim,
+            n_blocks=n_blocks,
+            expectile=expectile,
+            contrastive_temperature=contrastive_temperature,
+            lambda_sub=lambda_sub,
+            target_tau=target_tau,
+            lr=lr,
+            weight_decay=weight_decay,
+            prototype_momentum=prototype_momentum,
+            losses=_resolve_losses(losses, supports_contrastive),
+            head=head,
+            capacity=capacity,
+            observation_dim=observation_dim,
+            seed=seed,
+        )
+        self.device = torch.device(device)
+        self.head = _build_head(self.config).to(self.device)
+        self.target_head = copy.deepcopy(self.head).requires_grad_(False)
+        self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay)
+        self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, seed=seed, device=self.device)
+        self.buffer: TrajectoryBuffer | None = None
+        if observation_dim is not None:
+            self.buffer = TrajectoryBuffer(observation_dim, capacity, chunk_size)
+        self.rng = np.random.default_rng(seed)
+        self.num_updates = 0
+
+    # ---------------------------------------------------------------- properties
+    @property
+    def chunk_size(self) -> int:
+        return self.config.chunk_size
+
+    @property
+    def feature_dim(self) -> int:
+        return self.config.feature_dim
+
+    @property
+    def losses(self) -> tuple[str, ...]:
+        return self.config.losses
+
+    @property
+    def head_embed_dim(self) -> int:
+        """Size of the embeddings prototypes live in (features themselves for the scalar head)."""
+        return self.config.feature_dim if self.config.head == "scalar" else self.config.embed_dim
+
+    @property
+    def tasks(self) -> list[TaskKey]:
+        return [] if self.buffer is None else list(self.buffer.tasks)
+
+    # ---------------------------------------------------------------------- data
+    def add(self, trajectory: Trajectory) -> None:
+        """Store a trajectory for training (its terminal is its goal ``o_g``)."""
+        if self.buffer is None:
+            self.buffer = TrajectoryBuffer(trajectory.feature_dim, self.config.capacity, self.config.chunk_size)
+            self.config.observation_dim = trajectory.feature_dim
+        self.buffer.add(trajectory)
+
+    def add_trajectory(self, observations: np.ndarray, success: bool, task: TaskKey = 0, **kwargs) -> None:
+        """Store ``observations`` ``(T + 1, D)`` of one episode; see :class:`~pfrl_gym.data.Trajectory`."""
+        self.add(Trajectory(observations, success=success, task=task, **kwargs))
+
+    def task_index(self, task: TaskKey) -> int:
+        if self.buffer is None:
+            raise ValueError(f"task {task!r} is unknown: the field has no data yet (add trajectories first)")
+        return self.buffer.task_index(task)
+
+    # ------------------------------------------------------------------ features
+    def _features(self, observations: np.ndarray | torch.Tensor, encoder: Encoder | None) -> torch.Tensor:
+        """Observation vectors -> features ``h`` on the head's device, checked for shape and finiteness."""
+        obs = torch.as_tensor(observations, dtype=torch.float32, device=self.device)
+        if obs.ndim == 1:
+            obs = obs[None]
+        if encoder is None:
+            features = obs
+        else:
+            with torch.no_grad():
+                features = encoder(obs).to(self.device, torch.float32)
+        if features.ndim != 2 or features.shape[1] != self.feature_dim:
+            source = "observations" if encoder is None else "encoder outputs"
+            raise ValueError(
+                f"{source} have shape {tuple(features.shape)}, but this field reads features of dimension "
+                f"{self.feature_dim}; pass feature_dim={features.shape[-1]} to ProgressField or the matching encoder"
+            )
+        if not torch.isfinite(features).all():
+            check_finite(features.detach().cpu().numpy(), "progress-field features")
+        return features.detach()
+
+    # ---------------------------------------------------------------- training
+    def update(self, batch_size: int = 256, encoder: Encoder | None = None) -> dict[str, float]:
+        """One AdamW step on ``L_PF`` (eq. pf_loss), then the target soft update and prototype EMA.
+
+        :return: the loss terms and value statistics as floats.
+        """
+        if self.buffer is None or len(self.buffer) == 0:
+            raise ValueError("update() needs data, but the progress field's buffer is empty: call add_trajectory first")
+        batch = self.buffer.sample(batch_size, self.rng)
+        rows = np.concatenate([batch.t, batch.t_next, batch.u, batch.g])
+        h_t, h_next, h_u, h_g = self._features(self.buffer.observations[rows], encoder).chunk(4)
+        loss, metrics, target_goal = self._loss(batch, h_t, h_next, h_u, h_g)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        self._soft_update_target()
+        success = torch.as_tensor(batch.success, device=self.device)
+        task = torch.as_tensor(batch.task, device=self.device)
+        metrics["prototypes_updated"] = float(self.prototypes.update(target_goal, task, success))
+        self.num_updates += 1
+        return metrics
+
+    def _loss(self, batch: TupleBatch, h_t, h_next, h_u, h_g) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
+        cfg, device = self.config, self.device
+        z_t, z_u, z_g = self.head.embed(torch.cat([h_t, h_u, h_g])).chunk(3)
+        with torch.no_grad():
+            zbar_next, zbar_u, zbar_g = self.target_head.embed(torch.cat([h_next, h_u, h_g])).chunk(3)
+            target_next_g = self.target_head.score(zbar_next, zbar_g)
+            target_next_u = self.target_head.score(zbar_next, zbar_u)
+        value_g = self.head.score(z_t, z_g)
+        reached_g = torch.as_tensor(batch.next_is_goal, device=device)
+        d_g = torch.as_tensor(batch.chunks_to_goal, device=device)
+        terms: dict[str, torch.Tensor] = {}
+        if "td" in cfg.losses:
+            terms["td_loss"] = expectile_td_loss(value_g, target_next_g, reached_g, cfg.expectile)
+        if "step" in cfg.losses:
+            terms["step_loss"] = step_calibration_loss(value_g, d_g)
+        if "con" in cfg.losses:
+            first = _first_occurrence(batch.g)
+            terms["con_loss"] = goal_contrastive_loss(
+                z_g[first],
+                torch.as_tensor(batch.success[first], device=device),
+                torch.as_tensor(batch.task[first], device=device),
+                cfg.contrastive_temperature,
+            )
+        if "sub" in cfg.losses and batch.has_subgoal.any():
+            has_u = torch.as_tensor(batch.has_subgoal, device=device)
+            value_u = self.head.score(z_t, z_u)
+            d_u = torch.as_tensor(batch.chunks_to_subgoal, device=device)
+            never = torch.zeros_like(has_u)  # u > t+ always: the chunk never lands on the subgoal
+            if "td" in cfg.losses:
+                terms["sub_td_loss"] = cfg.lambda_sub * expectile_td_loss(
+                    value_u, target_next_u, never, cfg.expectile, has_u
+                )
+            if "step" in cfg.losses:
+                terms["sub_step_loss"] = cfg.lambda_sub * step_calibration_loss(value_u, d_u, has_u)
+        total = torch.stack(list(terms.values())).sum()
+        with torch.no_grad():
+            residual = td_residual(value_g, target_next_g, reached_g)
+            metrics = {name: float(value) for name, value in terms.items()}
+            metrics.update(
+                total_loss=float(total),
+                value_mean=float(value_g.mean()),
+                value_min=float(value_g.min()),
+                value_max=float(value_g.max()),
+                td_positive_fraction=float((residual > 0).float().mean()),
+                step_error=float((value_g + d_g).abs().mean()),
+            )
+        return total, metrics, zbar_g
+
+    @torch.no_grad()
+    def _soft_update_target(self) -> None:
+        for target, online in zip(self.target_head.parameters(), self.head.parameters(), strict=True):
+            target.lerp_(online, self.config.target_tau)
+
+    # ------------------------------------------------------------------ values
+    @torch.no_grad()
+    def value(
+        self,
+        observations: np.ndarray,
+        goal_observations: np.ndarray,
+        encoder: Encoder | None = None,
+        target: bool = False,
+    ) -> np.ndarray:
+        """``V(o, o_g) = -||Phi(h) - Phi(h_g)||`` (eq. progress_value), numpy in and out.
+
+        ``goal_observations`` is ``(N, D)`` or one ``(D,)`` goal for every observation.
+        ``target=True`` reads the target head (the one advantages use).
+        """
+        head = self.target_head if target else self.head
+        features = self._features(observations, encoder)
+        goal_features = self._features(goal_observations, encoder)
+        return head.score(head.embed(features), head.embed(goal_features)).cpu().numpy()
+
+    def prototype_ready(self, task: TaskKey) -> bool:
+        """Whether ``task`` has a goal prototype (at least one successful terminal seen in an update)."""
+        return self.buffer is not None and task in self.buffer.tasks and self.prototypes.ready(self.task_index(task))
+
+    @torch.no_grad()
+    def trajectory_values(
+        self,
+        trajectories: Sequence[Trajectory],
+        encoder: Encoder | None = None,
+    ) -> list[np.ndarray | None]:
+        """``V_bar(o_t, o_g)`` for ``t = 0 .. T`` of each trajectory (target head), in one forward.
+
+        The goal is the trajectory's own terminal for successes and its task prototype
+        for failures (eq. progress_advantage). A failure whose task has no prototype yet
+        gets ``None``.
+        """
+        if not trajectories:
+            return []
+        features = self._features(np.concatenate([tr.observations for tr in trajectories]), encoder)
+        embeddings = self.target_head.embed(features)
+        values: list[np.ndarray | None] = []
+        offset = 0
+        for trajectory in trajectories:
+            z = embeddings[offset : offset + len(trajectory.observations)]
+            offset += len(trajectory.observations)
+            if trajectory.success:
+                goal = z[-1]
+            else:
+                goal = self.prototypes.get(self.task_index(trajectory.task)) if self.buffer is not None else None
+                if goal is None:
+                    values.append(None)
+                    continue
+            trajectory_value = self.target_head.score(z, goal)
+            if trajectory.success:
+                trajectory_value[-1] = 0.0  # V_bar(o_g, o_g) = 0 by definition, whatever the head
+            values.append(trajectory_value.cpu().numpy())
+        return values
+
+    def advantages(self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None) -> list[np.ndarray]:
+        """``A_prog_t = -1 + V_bar(o_{t+}, o_g) - V_bar(o_t, o_g)`` for every ``t = 0 .. T-1`` (eq. progress_advantage).
+
+        Each stored step is a possible chunk start, with ``t+ = min(t + H, T)``; with
+        ``chunk_size=1`` (one stored step per executed chunk) this is one value per chunk.
+        Goals as in :meth:`trajectory_values`; a failure without a task prototype gets zeros.
+        """
+        results = []
+        for trajectory, values in zip(trajectories, self.trajectory_values(trajectories, encoder), strict=True):
+            steps = trajectory.num_steps
+            if values is None:
+                results.append(np.zeros(steps, dtype=np.float32))
+                continue
+            t = np.arange(steps)
+            t_next = np.minimum(t + self.chunk_size, steps)
+            results.append((-1.0 + values[t_next] - values[t]).astype(np.float32))
+        return results
+
+    def advantage(
+        self,
+        observations: np.ndarray,
+        task: TaskKey = 0,
+        success: bool = True,
+        encoder: Encoder | None = None,
+    ) -> np.ndarray:
+        """The progress advantage of one trajectory: ``(T,)``, see :meth:`advantages`."""
+        return self.advantages([Trajectory(observations, success=success, task=task)], encoder)[0]
+
+    # ------------------------------------------------------------- persistence
+    def to(self, device: torch.device | str) -> ProgressField:
+        self.device = torch.device(device)
+        self.head.to(self.device)
+        self.target_head.to(self.device)
+        self.prototypes.to(self.device)
+        for state in self.optimizer.state.values():
+            for key, value in state.items():
+                if torch.is_tensor(value) and key != "step":
+                    state[key] = value.to(self.device)
+        return self
+
+    def state_dict(self, include_buffer: bool = True) -> dict:
+        buffer_state = None
+        if include_buffer and self.buffer is not None:
+            buffer_state = {
+                key: torch.from_numpy(value) if isinstance(value, np.ndarray) else value
+                for key, value in self.buffer.state_dict().items()
+            }
+        return {
+            "format": "pfrl_gym.ProgressField/1",
+            "config": {**asdict(self.config), "losses": list(self.config.losses)},
+            "head": self.head.state_dict(),
+            "target_head": self.target_head.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "prototypes": self.prototypes.state_dict(),
+            "tasks": self.tasks,
+            "buffer": buffer_state,
+            "rng": _rng_state_to_strings(self.rng),
+            "num_updates": self.num_updates,
+        }
+
+    def save(self, path: str | os.PathLike, include_buffer: bool = True) -> None:
+        """Write everything (head, target, optimiser, prototypes, buffer, RNG) atomically to ``path``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save(self.state_dict(include_buffer), tmp)
+        os.replace(tmp, path)
+
+    @classmethod
+    def from_state_dict(cls, state: dict, device: torch.device | str = "cpu") -> ProgressField:
+        if not isinstance(state, dict) or state.get("format") != "pfrl_gym.ProgressField/1":
+            raise ValueError("not a pfrl_gym ProgressField checkpoint (missing or unknown 'format' entry)")
+        config = dict(state["config"])
+        field = cls(**config, device=device)
+        field.head.load_state_dict(state["head"])
+        field.target_head.load_state_dict(state["target_head"])
+        field.optimizer.load_state_dict(state["optimizer"])
+        field.prototypes.load_state_dict(state["prototypes"])
+        if state["buffer"] is not None:
+            buffer_state = {k: v.numpy() if torch.is_tensor(v) else v for k, v in state["buffer"].items()}
+            field.buffer = TrajectoryBuffer.from_state_dict(buffer_state)
+        elif state["tasks"]:
+            field.buffer = TrajectoryBuffer(config["observation_dim"], config["capacity"], config["chunk_size"])
+            for task in state["tasks"]:
+                field.buffer.task_index(task)
+        field.rng = _rng_from_strings(state["rng"])
+        field.num_updates = int(state["num_updates"])
+        return field
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, device: torch.device | str = "cpu") -> ProgressField:
+        """Load a field saved by :meth:`save` (``torch.load(weights_only=True)``: no code runs from the file)."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no progress-field checkpoint at {path}")
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as error:  # torch raises several types for truncated or foreign files
+            raise ValueError(f"{path} is not a readable progress-field checkpoint ({error}); re-save it") from error
+        return cls.from_state_dict(state, device=device)
+
+
+# ---------------------------------------------------------------------- helpers
+def _resolve_losses(losses: Sequence[str] | str | None, supports_contrastive: bool) -> tuple[str, ...]:
+    if losses is None:
+        return tuple(t for t in LOSS_TERMS if supports_contrastive or t != "con")
+    if isinstance(losses, str):
+        if losses not in ABLATIONS:
+            raise ValueError(f"unknown loss preset {losses!r}; choose one of {sorted(ABLATIONS)} or a tuple of terms")
+        losses = ABLATIONS[losses]
+    unknown = [term for term in losses if term not in LOSS_TERMS]
+    if unknown:
+        raise ValueError(f"unknown progress-field loss term(s) {unknown}; valid terms are {LOSS_TERMS}")
+    if "con" in losses and not supports_contrastive:
+        raise ValueError("the direct scalar head has no embedding to contrast: drop 'con' from losses")
+    if "td" not in losses and "step" not in losses:
+        raise ValueError(f"losses {tuple(losses)} train no value: enable 'td' and/or 'step'")
+    return tuple(term for term in LOSS_TERMS if term in losses)
+
+
+def _build_head(config: ProgressFieldConfig) -> ValueHead:
+    generator_state = torch.random.get_rng_state()
+    torch.manual_seed(config.seed)
+    try:
+        if config.head == "scalar":
+            return DirectScalarHead(config.feature_dim, config.hidden_dim, config.n_blocks)
+        return HEADS[config.head](config.feature_dim, config.embed_dim, config.hidden_dim, config.n_blocks)
+    finally:
+        torch.random.set_rng_state(generator_state)
+
+
+def _first_occurrence(indices: np.ndarray) -> np.ndarray:
+    """Positions of the first occurrence of each distinct value (one anchor per stored terminal)."""
+    _, first = np.unique(indices, return_index=True)
+    return np.sort(first)
+
+
+def _rng_state_to_strings(rng: np.random.Generator) -> dict:
+    """numpy's 128-bit PCG state as strings (safe for ``weights_only`` loading)."""
+    state = rng.bit_generator.state
+    return {
+        "bit_generator": state["bit_generator"],
+        "state": str(state["state"]["state"]),
+        "inc": str(state["state"]["inc"]),
+        "has_uint32": int(state["has_uint32"]),
+        "uinteger": int(state["uinteger"]),
+    }
+
+
+def _rng_from_strings(saved: dict) -> np.random.Generator:
+    rng = np.random.default_rng()
+    rng.bit_generator.state = {
+        "bit_generator": saved["bit_generator"],
+        "state": {"state": int(saved["state"]), "inc": int(saved["inc"])},
+        "has_uint32": saved["has_uint32"],
+        "uinteger": saved["uinteger"],
+    }
+    return rng

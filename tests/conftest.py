@@ -1,0 +1,42 @@
+"""Shared fixtures: scripted PointReach demonstrations made in milliseconds."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import pfrl_gym  # noqa: F401  (registers env ids)
+from pfrl_gym.data import Trajectory
+from pfrl_gym.envs import make_expert
+
+POINT_REACH = "pfrl_gym/PointReach-v0"
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _single_thread_torch():
+    torch.set_num_threads(1)
+
+
+def rollout_expert(env: gym.Env, noise: float, seed: int, task="point-reach") -> Trajectory:
+    """One episode of the PointReach expert with action noise, as a Trajectory (obs and actions)."""
+    expert = make_expert(env, noise=noise, seed=seed)
+    obs, info = env.reset(seed=seed)
+    expert.reset(obs, info)
+    observations, actions, success = [obs], [], False
+    while True:
+        action = expert.act(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        actions.append(action)
+        success = success or bool(info["is_success"])
+        if terminated or truncated:
+            return Trajectory(np.array(observations), success, task, actions=np.array(actions), info={"seed": seed})
+
+
+@pytest.fixture(scope="session")
+def point_reach_demos() -> list[Trajectory]:
+    """60 expert episodes, half of them with heavy action noise (many of those fail)."""
+    env = gym.make(POINT_REACH)
+    return [rollout_expert(env, 0.0 if i % 2 == 0 else 3.0, seed=i) for i in range(60)]

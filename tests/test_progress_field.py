@@ -1,0 +1,206 @@
+"""The Progress Field's claims on PointReach demos, persistence and input checks."""
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import pfrl_gym.progress as progress_package
+from pfrl_gym.data import Trajectory
+from pfrl_gym.progress import ProgressField, value_order_correlation
+
+SMALL = dict(hidden_dim=128, seed=0)
+
+
+@pytest.fixture(scope="module")
+def trained_field(point_reach_demos) -> ProgressField:
+    field = ProgressField(feature_dim=4, **SMALL)
+    for trajectory in point_reach_demos[:40]:
+        field.add(trajectory)
+    for _ in range(600):
+        field.update(batch_size=256)
+    return field
+
+
+def test_learned_value_orders_held_out_successes(trained_field, point_reach_demos):
+    held_out = [tr for tr in point_reach_demos[40:] if tr.success and tr.num_steps >= 3]
+    assert len(held_out) >= 8
+    vocs = [value_order_correlation(v) for v in trained_field.trajectory_values(held_out)]
+    assert np.mean(vocs) >= 0.9
+
+
+def test_backward_and_stalled_chunks_get_less_advantage(trained_field):
+    goal = np.array([0.5, 0.5], dtype=np.float32)
+    start = np.array([-0.5, -0.5], dtype=np.float32)
+    toward = start + 0.1 * (goal - start) / np.linalg.norm(goal - start)
+    away = start - 0.1 * (goal - start) / np.linalg.norm(goal - start)
+
+    def advantage_of_first_step(next_position):
+        positions = [start, next_position] + [goal + (next_position - goal) * (1 - k / 12) for k in range(1, 13)]
+        observations = np.array([np.concatenate([p, goal]) for p in positions], dtype=np.float32)
+        return trained_field.advantage(observations, task="point-reach", success=True)[0]
+
+    forward, stalled, backward = map(advantage_of_first_step, (toward, start, away))
+    assert forward > stalled > backward
+
+
+def test_failure_uses_prototype_and_success_uses_own_terminal(trained_field, point_reach_demos):
+    failure = next(tr for tr in point_reach_demos if not tr.success)
+    task = trained_field.task_index("point-reach")
+    prototype = trained_field.prototypes.get(task)
+    assert prototype is not None and trained_field.prototype_ready("point-reach")
+    with torch.no_grad():
+        z = trained_field.target_head.embed(torch.as_tensor(failure.observations))
+        expected_values = -torch.linalg.norm(z - prototype, dim=-1).numpy()
+    expected = -1.0 + expected_values[1:] - expected_values[:-1]
+    np.testing.assert_allclose(trained_field.advantage(failure.observations, "point-reach", False), expected, atol=1e-5)
+
+    success = next(tr for tr in point_reach_demos if tr.success)
+    with torch.no_grad():
+        z = trained_field.target_head.embed(torch.as_tensor(success.observations))
+        values = -torch.linalg.norm(z - z[-1], dim=-1).numpy()
+    values[-1] = 0.0
+    np.testing.assert_allclose(
+        trained_field.advantage(success.observations, "point-reach", True), -1.0 + values[1:] - values[:-1], atol=1e-5
+    )
+
+
+def test_failure_of_unseen_task_has_zero_advantage(trained_field):
+    trained_field.add_trajectory(np.random.rand(6, 4).astype(np.float32), success=False, task="never-succeeded")
+    assert not trained_field.prototype_ready("never-succeeded")
+    adv = trained_field.advantage(np.random.rand(6, 4).astype(np.float32), "never-succeeded", success=False)
+    assert np.all(adv == 0.0)
+
+
+def test_prototypes_move_only_with_successful_terminals(point_reach_demos):
+    field = ProgressField(feature_dim=4, **SMALL)
+    for trajectory in point_reach_demos:
+        if not trajectory.success:
+            field.add(trajectory)
+    field.update(batch_size=64)
+    assert not field.prototype_ready("point-reach")
+    field.add(next(tr for tr in point_reach_demos if tr.success))
+    for _ in range(30):
+        field.update(batch_size=64)
+    assert field.prototype_ready("point-reach")
+
+
+def test_chunk_size_sets_distances_and_advantage_stride(point_reach_demos):
+    field = ProgressField(feature_dim=4, chunk_size=4, **SMALL)
+    trajectory = max(point_reach_demos, key=lambda tr: tr.num_steps)
+    field.add(trajectory)
+    batch = field.buffer.sample(128, field.rng)
+    assert np.all(batch.t_next - batch.t == np.minimum(4, batch.g - batch.t))
+    field.update(batch_size=32)
+    assert field.advantage(trajectory.observations, "point-reach", True).shape == (trajectory.num_steps,)
+
+
+def test_encoder_features_and_its_dimension_check(point_reach_demos):
+    projection = torch.nn.Linear(4, 6)
+    field = ProgressField(feature_dim=6, **SMALL)
+    field.add(point_reach_demos[0])
+    metrics = field.update(batch_size=32, encoder=projection)
+    assert np.isfinite(metrics["total_loss"])
+    assert all(p.grad is None for p in projection.parameters())
+    with pytest.raises(ValueError, match="dimension 6"):
+        field.update(batch_size=32)
+
+
+@pytest.mark.parametrize("head", ["scalar", "readout"])
+def test_baseline_heads_train_with_the_same_interface(head, point_reach_demos):
+    field = ProgressField(feature_dim=4, head=head, **SMALL)
+    for trajectory in point_reach_demos[:10]:
+        field.add(trajectory)
+    first = field.update(batch_size=128)
+    for _ in range(150):
+        last = field.update(batch_size=128)
+    assert last["step_loss"] < first["step_loss"]
+    assert ("con_loss" in last) == (head == "readout")
+    assert field.advantage(point_reach_demos[0].observations, "point-reach", True).shape == (
+        point_reach_demos[0].num_steps,
+    )
+
+
+def test_loss_switches(point_reach_demos):
+    field = ProgressField(feature_dim=4, losses="td_only", **SMALL)
+    field.add(point_reach_demos[0])
+    assert set(field.update(batch_size=32)) >= {"td_loss"}
+    assert "step_loss" not in field.update(batch_size=32)
+    field = ProgressField(feature_dim=4, losses=("step", "con"), **SMALL)
+    field.add(point_reach_demos[0])
+    assert {"step_loss", "con_loss"} <= set(field.update(batch_size=32)) and "td_loss" not in field.losses
+
+
+def test_save_load_round_trip_is_bit_exact(trained_field, point_reach_demos, tmp_path):
+    path = tmp_path / "field.pt"
+    trained_field.save(path)
+    loaded = ProgressField.load(path)
+    trajectories = point_reach_demos[:6]
+    for a, b in zip(trained_field.advantages(trajectories), loaded.advantages(trajectories), strict=True):
+        np.testing.assert_array_equal(a, b)
+    obs = point_reach_demos[1].observations
+    np.testing.assert_array_equal(trained_field.value(obs, obs[-1]), loaded.value(obs, obs[-1]))
+    assert loaded.buffer.num_transitions == trained_field.buffer.num_transitions
+    # training continues identically: same sampled batch, same optimiser state
+    np.testing.assert_array_equal(trained_field.update(64)["total_loss"], loaded.update(64)["total_loss"])
+
+
+def test_corrupt_checkpoint_raises(tmp_path):
+    path = tmp_path / "broken.pt"
+    path.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable progress-field checkpoint"):
+        ProgressField.load(path)
+    with pytest.raises(FileNotFoundError):
+        ProgressField.load(tmp_path / "missing.pt")
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        (lambda f: f.update(batch_size=8), "empty"),
+        (lambda f: f.add_trajectory(np.full((4, 4), np.inf, np.float32), True), "NaN or inf"),
+        (lambda f: f.advantage(np.zeros((4, 5), np.float32)), "dimension 4"),
+        (lambda f: f.value(np.full((2, 4), np.nan, np.float32), np.zeros(4, np.float32)), "NaN or inf"),
+    ],
+)
+def test_bad_input_raises_value_error(action, message):
+    with pytest.raises(ValueError, match=message):
+        action(ProgressField(feature_dim=4, **SMALL))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(losses=("td", "typo")), "unknown progress-field loss"),
+        (dict(losses="w/o everything"), "unknown loss preset"),
+        (dict(chunk_size=0), "chunk_size"),
+        (dict(chunk_size=-2), "chunk_size"),
+        (dict(head="scalar", losses=("td", "con")), "drop 'con'"),
+        (dict(head="transformer"), "unknown progress head"),
+    ],
+)
+def test_bad_configuration_raises_value_error(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ProgressField(feature_dim=4, **kwargs)
+
+
+def test_voc_metric():
+    assert value_order_correlation([1, 2, 3, 4]) == pytest.approx(1.0)
+    assert value_order_correlation([4, 3, 2, 1]) == pytest.approx(-1.0)
+    assert value_order_correlation([2, 2, 2]) == 0.0
+    assert value_order_correlation([1, 3, 2, 4]) == pytest.approx(0.8)
+
+
+def test_progress_package_imports_neither_gymnasium_nor_sb3():
+    for path in Path(progress_package.__file__).parent.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+        names += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        assert not [n for n in names if n.split(".")[0] in {"gymnasium", "gym", "stable_baselines3"}], path
+
+
+def test_trajectory_helper_types():
+    trajectory = Trajectory(np.zeros((3, 2)), success=1, task="x")
+    assert trajectory.observations.dtype == np.float32 and trajectory.success is True
