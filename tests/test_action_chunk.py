@@ -46,9 +46,26 @@ class CountingEnv(gym.Env):
         return np.full(1, self.t, np.float32), float(action[0]), self.t >= self.length, False, info
 
 
-def expert_chunk(env: gym.Env, observation: np.ndarray, chunk_size: int) -> np.ndarray:
-    """Open-loop chunk that repeats the expert's first action (reaches the goal in a straight line)."""
-    return np.tile(PointReachExpert(env).act(observation), chunk_size)
+def planned_expert_chunk(observation: np.ndarray, chunk_size: int, step_size: float = 0.1) -> np.ndarray:
+    """The expert's next ``chunk_size`` actions, planned through PointReach's (deterministic) dynamics."""
+    expert = PointReachExpert(gym.make(ENV_ID))
+    position, goal = observation[:2].copy(), observation[2:]
+    actions = []
+    for _ in range(chunk_size):
+        action = expert.act(np.concatenate([position, goal]))
+        position = np.clip(position + step_size * action, -1.0, 1.0)
+        actions.append(action)
+    return np.concatenate(actions)
+
+
+def expert_episode_length(seed: int) -> int:
+    env = gym.make(ENV_ID)
+    observation, _ = env.reset(seed=seed)
+    expert, steps, done = PointReachExpert(env), 0, False
+    while not done:
+        observation, _, terminated, truncated, _ = env.step(expert.act(observation))
+        steps, done = steps + 1, terminated or truncated
+    return steps
 
 
 def test_action_space_is_the_tiled_inner_box():
@@ -88,16 +105,22 @@ def test_success_is_true_if_any_step_succeeded():
     assert info["is_success"] is False
 
 
-def test_point_reach_expert_chunk_succeeds_and_stops_mid_chunk():
-    env = ActionChunkWrapper(gym.make(ENV_ID), chunk_size=8)
-    observation, _ = env.reset(seed=3)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_point_reach_chunks_replay_the_expert_and_stop_mid_chunk(seed):
+    chunk_size = 8
+    env = ActionChunkWrapper(gym.make(ENV_ID), chunk_size=chunk_size)
+    observation, _ = env.reset(seed=seed)
     steps, done, info = 0, False, {}
     while not done:
-        observation, reward, terminated, truncated, info = env.step(expert_chunk(env, observation, 8))
+        observation, reward, terminated, truncated, info = env.step(
+            planned_expert_chunk(observation, chunk_size)
+        )
         steps += info["chunk_steps"]
         done = terminated or truncated
+    expected_steps = expert_episode_length(seed)
     assert terminated and info["is_success"] and reward == 1.0
-    assert steps % 8 != 0 or info["chunk_steps"] < 8 or steps < 50
+    assert steps == expected_steps
+    assert info["chunk_steps"] == (expected_steps - 1) % chunk_size + 1
     assert np.linalg.norm(observation[:2] - observation[2:]) < env.unwrapped.success_radius
 
 
@@ -153,7 +176,9 @@ def test_subproc_vec_env_runs_chunks():
 def test_eval_callback_reads_chunk_success(tmp_path):
     make = lambda: Monitor(ActionChunkWrapper(gym.make(ENV_ID), chunk_size=4))  # noqa: E731
     model = PPO("MlpPolicy", DummyVecEnv([make]), n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
-    callback = EvalCallback(DummyVecEnv([make]), n_eval_episodes=3, eval_freq=32, log_path=str(tmp_path), verbose=0)
+    callback = EvalCallback(
+        DummyVecEnv([make]), n_eval_episodes=3, eval_freq=32, log_path=str(tmp_path), verbose=0
+    )
     model.learn(64, callback=callback)
     successes = np.load(tmp_path / "evaluations.npz")["successes"]
     assert successes.shape == (2, 3) and set(np.unique(successes)) <= {0.0, 1.0}

@@ -179,15 +179,15 @@ def test_expert_succeeds_and_terminates_on_reach():
     obs, info = env.reset(seed=0)
     expert.reset(obs, info)
     assert info["is_success"] is False
-    for step in range(1, METAWORLD_HORIZON + 1):
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
         obs, reward, terminated, truncated, info = env.step(expert.act(obs))
+        steps += 1
         assert type(info["is_success"]) is bool
         assert info["is_success"] == (info["success"] == 1.0)
         assert env.observation_space.contains(obs)
-        if terminated or truncated:
-            break
     assert terminated and not truncated and info["is_success"]
-    assert step < 150, f"reach expert needed {step} steps"
+    assert steps < 150, f"reach expert needed {steps} steps"
     assert 0.0 < reward <= 10.0  # dense Meta-World reward
     env.close()
 

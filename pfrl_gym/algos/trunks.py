@@ -58,8 +58,8 @@ class ObservationLayout:
             return cls(dim, "none", 0, 0, 0, {STATE_KEY: (0, dim)})
         if not isinstance(space, spaces.Dict) or STATE_KEY not in space.spaces:
             raise ValueError(
-                f"ChunkedPolicy needs a Box observation space or a Dict with a '{STATE_KEY}' Box, got {space}; "
-                "wrap the env with pfrl_gym.wrappers.InstructionWrapper."
+                f"ChunkedPolicy needs a Box observation space or a Dict with a '{STATE_KEY}' Box, "
+                f"got {space}; wrap the env with pfrl_gym.wrappers.InstructionWrapper."
             )
         extra = sorted(set(space.spaces) - {STATE_KEY})
         if extra not in ([INSTRUCTION_KEY], [TASK_KEY]):

@@ -25,6 +25,9 @@ def register_envs() -> None:
     """Register all pfrl_gym env ids and their scripted experts (idempotent)."""
     _register(POINT_REACH_ID, "pfrl_gym.envs.point_reach:PointReachEnv", max_episode_steps=50)
     register_expert("pfrl_gym/PointReach-v*", PointReachExpert)
+    from pfrl_gym.envs.metaworld import register_metaworld_envs
+
+    register_metaworld_envs()
 
 
 register_envs()

@@ -6,7 +6,7 @@ One env id per MT1 task (all 50 of Meta-World v3), e.g. ``pfrl_gym/MetaWorld-peg
     obs, info = env.reset(seed=7)                           # variation 7 % 50, always the same start
     obs, info = env.reset(options={"task_idx": 3})          # variation 3
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-    info["is_success"]                                      # bool (Meta-World writes info["success"] as float)
+    info["is_success"]                                      # bool; Meta-World's info["success"] is a float
 
 Meta-World draws a task's 50 variations (object and goal placements) when its
 benchmark is built, from numpy's global RNG. :class:`MetaWorldEnv` builds them
@@ -206,7 +206,7 @@ def task_variations(env: gym.Env) -> int:
     return int(count)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def benchmark_tasks(task_name: str, benchmark_seed: int = 0) -> tuple[Task, ...]:
     """Meta-World's 50 variations of one task, drawn as ``metaworld.MT1(task_name, seed=benchmark_seed)``.
 
@@ -257,7 +257,8 @@ class MetaWorldEnv(gym.Env):
     :param benchmark_seed: seed of the 50 variations; keep it the same for every env of a run.
     :param render_mode: ``None`` or ``"rgb_array"`` (offscreen MuJoCo; EGL is chosen when no
         ``MUJOCO_GL`` and no display is set).
-    :param camera_name: MuJoCo camera for rendering, e.g. ``"corner"``; ``None`` is MuJoCo's free camera.
+    :param camera_name: MuJoCo camera for rendering; ``None`` is MuJoCo's free camera (upright).
+        Meta-World's ``"corner"`` camera renders its image upside down.
     :param width: rendered image width.
     :param height: rendered image height.
     """
@@ -280,7 +281,9 @@ class MetaWorldEnv(gym.Env):
         if reward_type not in ("dense", "sparse"):
             raise ValueError(f"reward_type must be 'dense' or 'sparse', got {reward_type!r}")
         if isinstance(benchmark_seed, bool) or not isinstance(benchmark_seed, (int, np.integer)):
-            raise ValueError(f"benchmark_seed must be an int (the same for every env of a run), got {benchmark_seed!r}")
+            raise ValueError(
+                f"benchmark_seed must be an int (the same for every env of a run), got {benchmark_seed!r}"
+            )
         if not 0 <= benchmark_seed < 2**32:
             raise ValueError(f"benchmark_seed must be in [0, 2**32), got {benchmark_seed}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -401,7 +404,10 @@ class MetaWorldExpert:
 
 
 def register_metaworld_envs() -> None:
-    """Register ``pfrl_gym/MetaWorld-<task>`` for the 50 tasks and their expert (idempotent, imports no Meta-World)."""
+    """Register ``pfrl_gym/MetaWorld-<task>`` for the 50 tasks, and their expert.
+
+    Idempotent, and imports no Meta-World (the entry point is a string).
+    """
     from pfrl_gym.envs import _register
 
     for task_name in METAWORLD_TASKS:

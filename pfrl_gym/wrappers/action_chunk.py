@@ -71,16 +71,17 @@ class ActionChunkWrapper(gym.Wrapper):
         action = np.asarray(action)
         if action.size != self.action_space.shape[0]:
             raise ValueError(
-                f"a chunk action needs {self.action_space.shape[0]} values "
-                f"(chunk_size={self.chunk_size} x action_dim={self.single_action_dim}), got shape {action.shape}"
+                f"a chunk action needs {self.action_space.shape[0]} values (chunk_size={self.chunk_size} "
+                f"x action_dim={self.single_action_dim}), got shape {action.shape}"
             )
         chunk = action.reshape(self.chunk_size, *self._inner_shape)
         total_reward = 0.0
         any_success: bool | None = None
         terminated = truncated = False
-        observation, info = None, {}
-        for steps, env_action in enumerate(chunk, start=1):
+        observation, info, steps = None, {}, 0
+        for env_action in chunk:
             observation, reward, terminated, truncated, info = self.env.step(env_action)
+            steps += 1
             total_reward += float(reward)
             success = step_succeeded(info)
             if success is not None:

@@ -72,7 +72,9 @@ def flatten_observations(space: spaces.Space, observations: Any) -> np.ndarray:
     """
     if isinstance(space, spaces.Dict):
         if not isinstance(observations, dict):
-            raise ValueError(f"observations of a Dict space must be a dict of arrays, got {type(observations)}")
+            raise ValueError(
+                f"observations of a Dict space must be a dict of arrays, got {type(observations)}"
+            )
         parts = [flatten_observations(sub, observations[key]) for key, sub in space.spaces.items()]
         return np.concatenate(parts, axis=1)
     if isinstance(space, spaces.Discrete):

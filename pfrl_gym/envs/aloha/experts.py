@@ -59,6 +59,21 @@ def _rotation_between(current: np.ndarray, target: np.ndarray) -> np.ndarray:
     return rotvec
 
 
+def _quat_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
+    out = np.empty(4)
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    mujoco.mju_axisAngle2Quat(out, rotvec / angle, angle)
+    return out
+
+
+def _rotate(quat: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    out = np.empty(3)
+    mujoco.mju_rotVecQuat(out, vector, quat / np.linalg.norm(quat))
+    return out
+
+
 @dataclass(frozen=True)
 class ArmGoal:
     """Where one arm's EE target should go: position (m), orientation (w, x, y, z), gripper (-1 closed, +1 open)."""
@@ -68,16 +83,19 @@ class ArmGoal:
     gripper: float
 
 
-GoalFn = Callable[[dict[str, np.ndarray]], tuple[ArmGoal, ArmGoal]]
+GoalFn = Callable[[dict[str, np.ndarray], float], tuple[ArmGoal, ArmGoal]]
 
 
 @dataclass(frozen=True)
 class Phase:
-    """``steps`` control steps towards the (left, right) goals that ``goals(obs_parts)`` returns.
+    """``steps`` control steps towards the (left, right) goals that ``goals(obs_parts, progress)`` returns.
 
-    ``speed`` is the fraction of the env's maximum EE speed used in this phase. With
-    ``track`` the goals are recomputed from every observation (to follow an object
-    lying on the table); otherwise they are computed once, when the phase starts.
+    ``progress`` is the fraction of the phase already done (0 at its first step).
+    ``speed`` is the fraction of the env's maximum EE speed used in this phase and
+    ``gain`` the fraction of the remaining distance covered per step. With
+    ``track`` the goals are recomputed from every observation (to follow an object,
+    or a point that moves with ``progress``); otherwise they are computed once, when
+    the phase starts.
     """
 
     name: str
@@ -85,6 +103,7 @@ class Phase:
     goals: GoalFn
     speed: float = 1.0
     track: bool = False
+    gain: float = 1.0
 
 
 class BimanualPhaseExpert:
@@ -134,6 +153,7 @@ class BimanualPhaseExpert:
         self._phase_ends = np.cumsum([phase.steps for phase in self._phases])
         self._t = 0
         self._held_goals = None
+        self._previous_phase = -1
 
     def act(self, observation: np.ndarray) -> np.ndarray:
         if not self._phases:
@@ -141,16 +161,17 @@ class BimanualPhaseExpert:
         index = self.phase_index
         phase = self._phases[index]
         parts = self.parts(observation)
-        phase_start = self._t == 0 or index != self._previous_phase
-        if phase.track or phase_start:
-            self._held_goals = phase.goals(parts)
+        if phase.track or self._t == 0 or index != self._previous_phase:
+            first_step = self._phase_ends[index] - phase.steps
+            progress = min(max((self._t - first_step) / phase.steps, 0.0), 1.0)
+            self._held_goals = phase.goals(parts, progress)
         self._previous_phase = index
         action = np.zeros(len(ARMS) * ACTION_DIM_PER_ARM)
         for k, (arm, goal) in enumerate(zip(ARMS, self._held_goals)):
             block = action[k * ACTION_DIM_PER_ARM : (k + 1) * ACTION_DIM_PER_ARM]
-            translation = goal.position - parts[f"{arm}_ee_pos"]
+            translation = phase.gain * (goal.position - parts[f"{arm}_ee_pos"])
             block[:3] = _shorten(translation, phase.speed * self.translation_scale) / self.translation_scale
-            rotation = _rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
+            rotation = phase.gain * _rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
             block[3:6] = _shorten(rotation, phase.speed * self.rotation_scale) / self.rotation_scale
             block[6] = goal.gripper
         self._t += 1
@@ -194,19 +215,102 @@ class TransferCubeExpert(BimanualPhaseExpert):
 
         right_hold = ArmGoal(right_meet, right_pick, CLOSED)
         return [
-            Phase("approach", 40, lambda p: (left_wait, right_at_cube(p, self.above, OPEN)), track=True),
-            Phase("descend", 20, lambda p: (left_wait, right_at_cube(p, self.grasp_height, OPEN)), 0.6, track=True),
-            Phase("grasp", 15, lambda p: (left_wait, right_at_cube(p, self.grasp_height, CLOSED))),
-            Phase("lift", 45, lambda p: (left_wait, right_hold), 0.6),
-            Phase("left_reach", 25, lambda p: (left_at_cube(p, OPEN), right_hold), 0.5, track=True),
-            Phase("left_grasp", 15, lambda p: (left_at_cube(p, CLOSED), right_hold)),
-            Phase("release", 10, lambda p: (left_here(p), ArmGoal(right_meet, right_pick, OPEN))),
-            Phase("retreat", 30, lambda p: (left_here(p), ArmGoal(right_away, right_pick, OPEN)), 0.5),
+            Phase("approach", 40, lambda p, _: (left_wait, right_at_cube(p, self.above, OPEN)), track=True),
+            Phase("descend", 20, lambda p, _: (left_wait, right_at_cube(p, self.grasp_height, OPEN)), 0.6, track=True),
+            Phase("grasp", 15, lambda p, _: (left_wait, right_at_cube(p, self.grasp_height, CLOSED))),
+            Phase("lift", 45, lambda p, _: (left_wait, right_hold), 0.6),
+            Phase("left_reach", 25, lambda p, _: (left_at_cube(p, OPEN), right_hold), 0.5, track=True),
+            Phase("left_grasp", 15, lambda p, _: (left_at_cube(p, CLOSED), right_hold)),
+            Phase("release", 10, lambda p, _: (left_here(p), ArmGoal(right_meet, right_pick, OPEN))),
+            Phase("retreat", 30, lambda p, _: (left_here(p), ArmGoal(right_away, right_pick, OPEN)), 0.5),
         ]
 
 
 class InsertionExpert(BimanualPhaseExpert):
-    """Left arm grasps the socket, right arm the peg; both lift, align on one axis and push the peg in."""
+    """Left arm grasps the socket, right arm the peg; both lift, the peg is aligned with the socket and pushed in.
+
+    The alignment is closed loop: every step the right EE target moves by the error
+    between the peg's tip and a point on the socket's axis, both read from the
+    observed object poses, so a peg that slipped in the gripper still goes in.
+
+    :param env: an ``AlohaInsertion`` env.
+    :param pitch: downward pitch of both grippers while picking (radians).
+    """
+
+    peg_half_length = 0.06
+    socket_half_length = 0.06
+    peg_grasp_offset = 0.03  # EE target from the peg's centre, along +x (away from its tip)
+    socket_grasp_offset = 0.03  # EE target from the socket's centre, along -x (away from its opening)
+    grasp_height = 0.012  # EE target above the object's centre when grasping
+    above = 0.08
+    socket_goal = np.array([-0.06, 0.5, 0.2])  # socket centre while the peg goes in
+    standoff = 0.03  # peg tip before the socket opening, while aligning
+    pin_depth = 0.02  # the pin's face, inside the socket's opening
+    press = 0.003  # how far the peg's tip is aimed past the pin's face
+    gain = 0.3
+
+    def __init__(self, env: gym.Env, pitch: float = np.pi / 3):
+        super().__init__(env)
+        self.pitch = float(pitch)
+
+    def _peg_tip(self, p: dict[str, np.ndarray]) -> np.ndarray:
+        return p["red_peg_joint_pos"] + _rotate(p["red_peg_joint_quat"], np.array([-self.peg_half_length, 0.0, 0.0]))
+
+    def _socket_point(self, p: dict[str, np.ndarray], outside: float) -> np.ndarray:
+        """The point on the socket's axis ``outside`` metres beyond its opening (negative: inside)."""
+        offset = np.array([self.socket_half_length + outside, 0.0, 0.0])
+        return p["blue_socket_joint_pos"] + _rotate(p["blue_socket_joint_quat"], offset)
 
     def plan(self, parts: dict[str, np.ndarray]) -> list[Phase]:
-        raise NotImplementedError
+        left_pick, right_pick = quat_y(self.pitch), quat_y(-self.pitch)
+        left_grip = np.array([-self.socket_grasp_offset, 0.0, self.grasp_height])
+        right_grip = np.array([self.peg_grasp_offset, 0.0, self.grasp_height])
+        lift = np.array([0.0, 0.0, self.above])
+        latched: dict[str, np.ndarray] = {}  # set at the first aligning step
+
+        def at_objects(p: dict[str, np.ndarray], height: float, gripper: float) -> tuple[ArmGoal, ArmGoal]:
+            up = np.array([0.0, 0.0, height])
+            return (
+                ArmGoal(p["blue_socket_joint_pos"] + left_grip + up, left_pick, gripper),
+                ArmGoal(p["red_peg_joint_pos"] + right_grip + up, right_pick, gripper),
+            )
+
+        def carry(p: dict[str, np.ndarray], progress: float) -> tuple[ArmGoal, ArmGoal]:
+            """Move both objects so that the peg waits in front of the socket's opening."""
+            peg_goal = self.socket_goal + np.array([self.socket_half_length + self.standoff + self.peg_half_length, 0, 0])
+            return (
+                ArmGoal(p["left_ee_pos"] + self.socket_goal - p["blue_socket_joint_pos"], left_pick, CLOSED),
+                ArmGoal(p["right_ee_pos"] + peg_goal - p["red_peg_joint_pos"], right_pick, CLOSED),
+            )
+
+        def peg_to(start: float, end: float) -> GoalFn:
+            """Slide the peg's tip along the socket's axis from ``start`` to ``end`` metres beyond the opening.
+
+            The right EE goal is the desired peg centre plus the grip offset latched when
+            aligning starts (not the current EE target plus the error, which would wind up
+            against the pin), and its orientation turns the peg's axis onto the socket's.
+            The left arm holds the socket where aligning found it.
+            """
+
+            def goals(p: dict[str, np.ndarray], progress: float) -> tuple[ArmGoal, ArmGoal]:
+                offset = latched.setdefault("grip_offset", p["right_ee_pos"] - p["red_peg_joint_pos"])
+                left_hold = latched.setdefault("left_hold", p["left_ee_pos"])
+                outside = start + progress * (end - start)
+                peg_goal = p["red_peg_joint_pos"] + self._socket_point(p, outside) - self._peg_tip(p)
+                peg_axis = _rotate(p["red_peg_joint_quat"], np.array([1.0, 0.0, 0.0]))
+                socket_axis = _rotate(p["blue_socket_joint_quat"], np.array([1.0, 0.0, 0.0]))
+                right_quat = _compose(p["right_ee_quat"], _quat_from_rotvec(0.2 * np.cross(peg_axis, socket_axis)))
+                return ArmGoal(left_hold, left_pick, CLOSED), ArmGoal(peg_goal + offset, right_quat, CLOSED)
+
+            return goals
+
+        inserted = -self.pin_depth - self.press
+        return [
+            Phase("approach", 40, lambda p, _: at_objects(p, self.above, OPEN), track=True),
+            Phase("descend", 20, lambda p, _: at_objects(p, 0.0, OPEN), 0.6, track=True),
+            Phase("grasp", 15, lambda p, _: at_objects(p, 0.0, CLOSED)),
+            Phase("carry", 40, carry, 0.6),
+            Phase("align", 15, peg_to(self.standoff, self.standoff), track=True, gain=self.gain),
+            Phase("insert", 35, peg_to(self.standoff, inserted), track=True, gain=self.gain),
+            Phase("hold", 20, peg_to(inserted, inserted), track=True, gain=self.gain),
+        ]

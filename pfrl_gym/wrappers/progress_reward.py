@@ -1,0 +1,312 @@
+"""Dense Progress-Field rewards for any goal-reaching Gymnasium env.
+
+``ProgressRewardWrapper(gym.make(...))`` adds, at every step,
+``info["progress_advantage"]`` (eq. progress_advantage with a one-step chunk)::
+
+    A_t = -1 + V_bar(o_{t+1}, g) - V_bar(o_t, g)
+
+and ``info["progress_value"] = V_bar(o_{t+1}, g)``; ``mode`` decides what the reward
+becomes: ``"add"`` gives ``r + scale * A_t``, ``"replace"`` gives ``scale * A_t``,
+``"info"`` leaves ``r`` alone (the env reward is kept in ``info["env_reward"]``
+whenever it changes).
+
+Shaping. ``r + (V(s') - V(s)) - 1`` is potential-based shaping (Ng, Harada & Russell
+1999) with potential ``V`` plus a constant step cost: over an episode the added terms
+telescope to ``V(s_T) - V(s_0) - T``, so for gamma = 1 episodic tasks the ``V`` part
+does not change which policy is optimal, and the ``-1`` per step is the step cost
+that makes ``V`` count steps to the goal (it favours shorter episodes, as
+"reach the goal" already does). ``tests/test_progress_reward.py`` checks the
+identity numerically.
+
+Goals. For a gymnasium-robotics ``GoalEnv`` (dict observations with
+``achieved_goal``/``desired_goal``) state features come from ``achieved_goal`` and
+goal features from ``desired_goal``; every finished episode is stored relabelled in
+hindsight (its goal is where it ended, so a failed episode is a success for that
+goal). Goal InfoNCE is off for goal envs (their terminals are different goals, not
+one task's success). For other envs the goal is the task's prototype (EMA of
+successful terminal embeddings); until one exists the advantage is 0 and
+``info["progress_ready"]`` is False.
+
+The per-env bookkeeping lives in :class:`ProgressShaper`, shared by the
+``gymnasium.Wrapper`` (one env) and the SB3 ``VecEnvWrapper`` form
+(:mod:`pfrl_gym.wrappers.progress_vec`), which evaluates the field once per batch.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from pfrl_gym.data.trajectory import Trajectory
+from pfrl_gym.progress import ProgressField
+from pfrl_gym.wrappers.success import read_success
+
+__all__ = ["ProgressRewardWrapper", "ProgressShaper", "MODES", "is_goal_space"]
+
+MODES = ("add", "replace", "info")
+Features = Callable[[Any], np.ndarray]
+
+
+def is_goal_space(space: spaces.Space) -> bool:
+    """A gymnasium-robotics style goal observation space."""
+    return isinstance(space, spaces.Dict) and {"achieved_goal", "desired_goal"} <= set(space.spaces)
+
+
+class ProgressShaper:
+    """Per-env episode buffers, field evaluation and the online-learning schedule for ``n_envs`` envs.
+
+    :param observation_space: the (single) env's observation space.
+    :param n_envs: number of envs stepped together.
+    :param progress_field: a :class:`ProgressField`, a path to a saved one, or ``None`` to create
+        one from the first observation (``field_kwargs`` passed on).
+    :param mode: ``"add"``, ``"replace"`` or ``"info"``.
+    :param scale: multiplier of the advantage in the reward.
+    :param learn: store finished episodes and update the field; ``False`` freezes it.
+    :param features: ``obs -> vector`` for the state features; default: flatten the
+        observation (``achieved_goal`` for goal envs).
+    :param goal_features: ``obs -> vector`` of the goal (goal envs only; default ``desired_goal``).
+    :param success_key: info key of the success flag (default: ``is_success`` or ``success``).
+    :param task: task key of the episodes (for prototypes).
+    :param update_every: update the field after every this many finished episodes.
+    :param gradient_steps: field updates per update round.
+    :param batch_size: field batch size.
+    :param learning_starts: finished episodes before the first update round.
+    :param field_kwargs: keyword arguments of a field created here.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        n_envs: int = 1,
+        progress_field: ProgressField | str | os.PathLike | None = None,
+        mode: str = "add",
+        scale: float = 1.0,
+        learn: bool = True,
+        features: Features | None = None,
+        goal_features: Features | None = None,
+        success_key: str | None = None,
+        task: int | str = 0,
+        update_every: int = 1,
+        gradient_steps: int = 50,
+        batch_size: int = 256,
+        learning_starts: int = 1,
+        field_kwargs: dict[str, Any] | None = None,
+    ):
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; choose one of {MODES}")
+        if isinstance(progress_field, str | os.PathLike):
+            progress_field = ProgressField.load(progress_field)
+        if not learn and progress_field is None:
+            raise ValueError("learn=False needs a pretrained progress_field (a ProgressField or a path to one)")
+        self.goal_env = is_goal_space(observation_space)
+        self.observation_space = observation_space
+        self.n_envs = n_envs
+        self.field = progress_field
+        self.mode, self.scale, self.learn = mode, float(scale), learn
+        self.features = features or self._default_features
+        self.goal_features = goal_features or (lambda obs: np.asarray(obs["desired_goal"], np.float32))
+        self.success_key = success_key
+        self.task = task
+        self.update_every, self.gradient_steps = update_every, gradient_steps
+        self.batch_size, self.learning_starts = batch_size, learning_starts
+        self.field_kwargs = dict(field_kwargs or {})
+        if self.goal_env:
+            self.field_kwargs.setdefault("losses", ("td", "step", "sub"))
+        self.episodes: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
+        self.goals: list[np.ndarray | None] = [None] * n_envs
+        self.values = np.zeros(n_envs, dtype=np.float32)
+        self.ready = np.zeros(n_envs, dtype=bool)
+        self.finished_episodes = 0
+        self.steps = 0
+        self.last_metrics: dict[str, float] = {}
+
+    # ---------------------------------------------------------------- features
+    def _default_features(self, obs: Any) -> np.ndarray:
+        if self.goal_env:
+            return np.asarray(obs["achieved_goal"], np.float32).ravel()
+        return spaces.flatten(self.observation_space, obs).astype(np.float32)
+
+    def _state_features(self, obs: Any, env_index: int) -> np.ndarray:
+        vector = np.asarray(self.features(obs), dtype=np.float32).ravel()
+        if not np.isfinite(vector).all():
+            raise ValueError(
+                f"observation of env {env_index} at step {self.steps} contains NaN or inf "
+                f"(first bad entry at feature index {int(np.flatnonzero(~np.isfinite(vector))[0])}); "
+                "the env or the features= callable produced it"
+            )
+        return vector
+
+    def _ensure_field(self, feature_dim: int) -> ProgressField:
+        if self.field is None:
+            self.field = ProgressField(feature_dim=feature_dim, **self.field_kwargs)
+        return self.field
+
+    # ------------------------------------------------------------------ values
+    @torch.no_grad()
+    def _values(self, states: np.ndarray, env_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``V_bar(o, g)`` for one state per listed env, and whether a goal exists for it."""
+        field = self._ensure_field(states.shape[1])
+        values = np.zeros(len(env_indices), dtype=np.float32)
+        ready = np.zeros(len(env_indices), dtype=bool)
+        if self.goal_env:
+            goals = np.stack([self.goals[i] for i in env_indices])
+            values = field.value(states, goals, target=True)
+            return values.astype(np.float32), np.ones(len(env_indices), dtype=bool)
+        if field.prototype_ready(self.task):
+            prototype = field.prototypes.get(field.task_index(self.task))
+            z = field.target_head.embed(torch.as_tensor(states, device=field.device))
+            values = field.target_head.score(z, prototype).cpu().numpy().astype(np.float32)
+            ready[:] = True
+        return values, ready
+
+    # --------------------------------------------------------------- lifecycle
+    def on_reset(self, observations: list[Any], env_indices: np.ndarray) -> list[dict[str, Any]]:
+        """Start new episodes for ``env_indices``; returns the info entries to add."""
+        states = np.stack([self._state_features(o, i) for o, i in zip(observations, env_indices, strict=True)])
+        for obs, i, state in zip(observations, env_indices, states, strict=True):
+            self.episodes[i] = [state]
+            if self.goal_env:
+                self.goals[i] = np.asarray(self.goal_features(obs), np.float32).ravel()
+        self.values[env_indices], self.ready[env_indices] = self._values(states, env_indices)
+        return [
+            {"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])} for i in env_indices
+        ]
+
+    def on_step(
+        self,
+        next_observations: list[Any],
+        rewards: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> np.ndarray:
+        """Shape one step of all envs in place of ``infos``; returns the new rewards.
+
+        ``next_observations[i]`` must be the observation the step reached (for a finished
+        episode the terminal observation, not the next episode's reset).
+        """
+        successes = [read_success(info, self.success_key) for info in infos]
+        env_indices = np.arange(self.n_envs)
+        states = np.stack([self._state_features(o, i) for i, o in enumerate(next_observations)])
+        next_values, next_ready = self._values(states, env_indices)
+        ready = self.ready & next_ready
+        advantages = np.where(ready, -1.0 + next_values - self.values, 0.0).astype(np.float32)
+        rewards = np.asarray(rewards, dtype=np.float32)
+        shaped = {"add": rewards + self.scale * advantages, "replace": self.scale * advantages, "info": rewards}[
+            self.mode
+        ]
+        for i, info in enumerate(infos):
+            self.episodes[i].append(states[i])
+            info["progress_advantage"] = float(advantages[i])
+            info["progress_value"] = float(next_values[i])
+            info["progress_ready"] = bool(ready[i])
+            if self.mode != "info":
+                info["env_reward"] = float(rewards[i])
+        self.values, self.ready = next_values, next_ready
+        self.steps += 1
+        for i in np.flatnonzero(dones):
+            self._finish_episode(i, successes[i])
+        return shaped
+
+    def _finish_episode(self, env_index: int, success: bool) -> None:
+        observations = np.stack(self.episodes[env_index])
+        self.episodes[env_index] = []
+        if not self.learn or len(observations) < 2:
+            return
+        field = self._ensure_field(observations.shape[1])
+        # goal envs: relabel in hindsight; the episode reached wherever it ended
+        trajectory = Trajectory(
+            observations,
+            success=True if self.goal_env else success,
+            task=self.task,
+            info={"source": "online", "hindsight": self.goal_env and not success},
+        )
+        field.add(trajectory)
+        self.finished_episodes += 1
+        if self.finished_episodes >= self.learning_starts and self.finished_episodes % self.update_every == 0:
+            for _ in range(self.gradient_steps):
+                self.last_metrics = field.update(self.batch_size)
+            self._refresh_cached_values()
+
+    def _refresh_cached_values(self) -> None:
+        """Re-evaluate the values cached for running episodes after the field changed."""
+        running = np.array([i for i in range(self.n_envs) if self.episodes[i]], dtype=np.int64)
+        if len(running):
+            states = np.stack([self.episodes[i][-1] for i in running])
+            self.values[running], self.ready[running] = self._values(states, running)
+
+
+class ProgressRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Adds Progress-Field advantages to any goal-reaching env's steps (see the module docstring).
+
+    ``env = ProgressRewardWrapper(gym.make("pfrl_gym/MetaWorld-reach-v3"))`` works with any
+    SB3 algorithm. Arguments are those of :class:`ProgressShaper`; ``task`` defaults to the
+    env's ``task_name`` (or its id).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        progress_field: ProgressField | str | os.PathLike | None = None,
+        mode: str = "add",
+        scale: float = 1.0,
+        learn: bool = True,
+        features: Features | None = None,
+        goal_features: Features | None = None,
+        success_key: str | None = None,
+        task: int | str | None = None,
+        update_every: int = 1,
+        gradient_steps: int = 50,
+        batch_size: int = 256,
+        learning_starts: int = 1,
+        field_kwargs: dict[str, Any] | None = None,
+    ):
+        shaper_kwargs = dict(
+            progress_field=progress_field,
+            mode=mode,
+            scale=scale,
+            learn=learn,
+            features=features,
+            goal_features=goal_features,
+            success_key=success_key,
+            task=task,
+            update_every=update_every,
+            gradient_steps=gradient_steps,
+            batch_size=batch_size,
+            learning_starts=learning_starts,
+            field_kwargs=field_kwargs,
+        )
+        gym.utils.RecordConstructorArgs.__init__(self, **shaper_kwargs)
+        gym.Wrapper.__init__(self, env)
+        shaper_kwargs["task"] = default_task(env) if task is None else task
+        self.shaper = ProgressShaper(env.observation_space, n_envs=1, **shaper_kwargs)
+
+    @property
+    def progress_field(self) -> ProgressField | None:
+        return self.shaper.field
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        info = {**info, **self.shaper.on_reset([obs], np.array([0]))[0]}
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info)
+        shaped = self.shaper.on_step([obs], np.array([reward]), np.array([terminated or truncated]), [info])
+        return obs, float(shaped[0]), terminated, truncated, info
+
+
+def default_task(env: gym.Env | None) -> int | str:
+    """The env's ``task_name`` attribute, else its registered id, else 0."""
+    if env is None:
+        return 0
+    task = getattr(env.unwrapped, "task_name", None)
+    if task is None and env.spec is not None:
+        task = env.spec.id
+    return task if task is not None else 0

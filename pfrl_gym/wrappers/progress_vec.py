@@ -1,0 +1,99 @@
+"""The SB3 ``VecEnvWrapper`` form of :class:`~pfrl_gym.wrappers.progress_reward.ProgressRewardWrapper`.
+
+It evaluates the field once per batch for all envs, and scores a finished
+episode's last step against ``info["terminal_observation"]`` (SB3 VecEnvs return
+the next episode's reset observation in its place). rl-zoo uses it through
+``vec_env_wrapper``, e.g. in a hyperparameter YAML::
+
+    vec_env_wrapper:
+      - pfrl_gym.wrappers.ProgressRewardVecWrapper:
+          mode: add
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+
+from pfrl_gym.progress import ProgressField
+from pfrl_gym.wrappers.progress_reward import Features, ProgressShaper
+
+__all__ = ["ProgressRewardVecWrapper"]
+
+
+class ProgressRewardVecWrapper(VecEnvWrapper):
+    """Progress-Field advantages for every env of a VecEnv (arguments as :class:`ProgressShaper`).
+
+    ``task`` defaults to the first env's ``task_name`` attribute.
+    """
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        progress_field: ProgressField | str | os.PathLike | None = None,
+        mode: str = "add",
+        scale: float = 1.0,
+        learn: bool = True,
+        features: Features | None = None,
+        goal_features: Features | None = None,
+        success_key: str | None = None,
+        task: int | str | None = None,
+        update_every: int = 1,
+        gradient_steps: int = 50,
+        batch_size: int = 256,
+        learning_starts: int = 1,
+        field_kwargs: dict[str, Any] | None = None,
+    ):
+        super().__init__(venv)
+        if task is None:
+            names = venv.get_attr("task_name") if venv.has_attr("task_name") else [None]
+            task = names[0] if names[0] is not None else 0
+        self.shaper = ProgressShaper(
+            venv.observation_space,
+            n_envs=venv.num_envs,
+            progress_field=progress_field,
+            mode=mode,
+            scale=scale,
+            learn=learn,
+            features=features,
+            goal_features=goal_features,
+            success_key=success_key,
+            task=task,
+            update_every=update_every,
+            gradient_steps=gradient_steps,
+            batch_size=batch_size,
+            learning_starts=learning_starts,
+            field_kwargs=field_kwargs,
+        )
+
+    @property
+    def progress_field(self) -> ProgressField | None:
+        return self.shaper.field
+
+    def reset(self) -> VecEnvObs:
+        obs = self.venv.reset()
+        infos = self.shaper.on_reset(self._split(obs), np.arange(self.num_envs))
+        for reset_info, info in zip(self.reset_infos, infos, strict=False):
+            reset_info.update(info)
+        return obs
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        reached = self._split(obs)
+        for i in np.flatnonzero(dones):
+            reached[i] = infos[i]["terminal_observation"]
+        shaped = self.shaper.on_step(reached, rewards, dones, infos)
+        finished = np.flatnonzero(dones)
+        if len(finished):
+            self.shaper.on_reset([self._split(obs)[i] for i in finished], finished)
+        return obs, shaped, dones, infos
+
+    def _split(self, obs: VecEnvObs) -> list[Any]:
+        """Per-env observations from a batched (array or dict of arrays) VecEnv observation."""
+        if isinstance(obs, dict):
+            return [{key: value[i] for key, value in obs.items()} for i in range(self.num_envs)]
+        return list(obs)

@@ -1,0 +1,226 @@
+"""ProgressRewardWrapper and its VecEnv form on PointReach, FetchReach and Meta-World."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from pfrl_gym.envs import make_expert
+from pfrl_gym.progress import ProgressField
+from pfrl_gym.wrappers import ProgressRewardVecWrapper, ProgressRewardWrapper
+
+POINT_REACH = "pfrl_gym/PointReach-v0"
+SMALL_FIELD = dict(hidden_dim=64, seed=0)
+
+
+@pytest.fixture(scope="module")
+def pretrained_field(point_reach_demos) -> ProgressField:
+    field = ProgressField(feature_dim=4, hidden_dim=128, seed=0)
+    for trajectory in point_reach_demos:
+        field.add(trajectory)
+    for _ in range(400):
+        field.update(batch_size=256)
+    return field
+
+
+def run_episode(env, policy, seed):
+    obs, info = env.reset(seed=seed)
+    infos, rewards = [info], []
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        infos.append(info)
+        rewards.append(reward)
+        if terminated or truncated:
+            return infos, np.array(rewards)
+
+
+@pytest.mark.parametrize("mode", ["add", "replace", "info"])
+def test_check_env_point_reach(mode):
+    check_env(ProgressRewardWrapper(gym.make(POINT_REACH), mode=mode, field_kwargs=SMALL_FIELD), skip_render_check=True)
+
+
+def test_check_env_fetch_reach():
+    gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
+    gym.register_envs(gymnasium_robotics)
+    check_env(ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD), skip_render_check=True)
+
+
+def test_check_env_metaworld_reach():
+    check_env(
+        ProgressRewardWrapper(gym.make("pfrl_gym/MetaWorld-reach-v3"), field_kwargs=SMALL_FIELD),
+        skip_render_check=True,
+    )
+
+
+def test_expert_steps_get_more_advantage_than_random_steps(pretrained_field):
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode="info", learn=False)
+    expert = make_expert(env, noise=0.0)
+    rng = np.random.default_rng(0)
+    expert_adv, random_adv = [], []
+    for seed in range(100, 110):
+        infos, _ = run_episode(env, expert.act, seed)
+        expert_adv += [i["progress_advantage"] for i in infos[1:]]
+        infos, _ = run_episode(env, lambda _: rng.uniform(-1, 1, 2).astype(np.float32), seed)
+        random_adv += [i["progress_advantage"] for i in infos[1:]]
+    assert all(i["progress_ready"] for i in infos[1:])
+    assert np.mean(expert_adv) > np.mean(random_adv) + 0.3
+
+
+def test_shaping_is_potential_based_identity(pretrained_field):
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode="add", scale=1.0, learn=False)
+    rng = np.random.default_rng(1)
+    infos, shaped = run_episode(env, lambda _: rng.uniform(-1, 1, 2).astype(np.float32), seed=3)
+    env_rewards = np.array([i["env_reward"] for i in infos[1:]])
+    values = np.array([i["progress_value"] for i in infos])
+    steps = len(shaped)
+    # sum_t (r_t + V(s_{t+1}) - V(s_t) - 1) telescopes to sum r + V(s_T) - V(s_0) - T
+    assert shaped.sum() == pytest.approx(env_rewards.sum() + values[-1] - values[0] - steps, abs=1e-3)
+    np.testing.assert_allclose(shaped - env_rewards, [i["progress_advantage"] for i in infos[1:]], atol=1e-6)
+
+
+def test_modes_and_original_reward_kept(pretrained_field):
+    policy = make_expert(gym.make(POINT_REACH), noise=0.0).act
+    out = {}
+    for mode in ("add", "replace", "info"):
+        env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode=mode, scale=2.0, learn=False)
+        out[mode] = run_episode(env, policy, seed=5)
+    adv = np.array([i["progress_advantage"] for i in out["info"][0][1:]])
+    env_reward = out["info"][1]
+    np.testing.assert_allclose(out["add"][1], env_reward + 2.0 * adv, atol=1e-5)
+    np.testing.assert_allclose(out["replace"][1], 2.0 * adv, atol=1e-5)
+    assert "env_reward" not in out["info"][0][-1] and out["replace"][0][-1]["env_reward"] == env_reward[-1]
+
+
+def test_frozen_field_is_deterministic(pretrained_field):
+    before = [p.clone() for p in pretrained_field.target_head.parameters()]
+    runs = []
+    for _ in range(2):
+        env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, learn=False)
+        runs.append(run_episode(env, make_expert(env, noise=0.5, seed=0).act, seed=9))
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert all((a == b).all() for a, b in zip(before, pretrained_field.target_head.parameters(), strict=True))
+
+
+def test_prototype_goal_not_ready_until_a_success():
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=32)
+    infos, _ = run_episode(env, make_expert(env, noise=0.0).act, seed=0)
+    assert not any(i["progress_ready"] for i in infos) and all(i["progress_advantage"] == 0 for i in infos[1:])
+    assert env.progress_field.buffer.num_added == 1 and env.progress_field.prototype_ready("point-reach")
+    infos, _ = run_episode(env, make_expert(env, noise=0.0).act, seed=1)
+    assert all(i["progress_ready"] for i in infos)
+
+
+def test_online_learning_schedule():
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, update_every=2, gradient_steps=3, batch_size=16
+    )
+    policy = make_expert(env, noise=0.3, seed=0).act
+    for seed in range(4):
+        run_episode(env, policy, seed)
+    assert env.progress_field.buffer.num_added == 4
+    assert env.progress_field.num_updates == 6
+
+
+def test_hindsight_relabelling_of_failed_goal_env_episodes():
+    gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
+    gym.register_envs(gymnasium_robotics)
+    env = ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gradient_steps=2, batch_size=32)
+    rng = np.random.default_rng(0)
+    failures = 0
+    for seed in range(3):
+        infos, _ = run_episode(env, lambda _: rng.uniform(-1, 1, 4).astype(np.float32), seed)
+        failures += not infos[-1]["is_success"]
+        assert all(i["progress_ready"] for i in infos)  # the desired goal is always there
+    stored = env.progress_field.buffer.trajectories()
+    assert failures > 0 and len(stored) == 3
+    assert all(success for _, success, _ in stored)  # failures relabelled as reaching where they ended
+    assert stored[0][0].shape[1] == 3  # achieved_goal features
+    assert "con" not in env.progress_field.losses
+
+
+class _NaNAfter(gym.Wrapper):
+    def __init__(self, env, bad_step):
+        super().__init__(env)
+        self.bad_step, self.t = bad_step, 0
+
+    def reset(self, **kwargs):
+        self.t = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, *rest = self.env.step(action)
+        self.t += 1
+        return (np.full_like(obs, np.nan) if self.t == self.bad_step else obs), *rest
+
+
+def test_nan_observation_names_step_and_env():
+    venv = DummyVecEnv([lambda: gym.make(POINT_REACH), lambda: _NaNAfter(gym.make(POINT_REACH), 3)])
+    venv = ProgressRewardVecWrapper(venv, field_kwargs=SMALL_FIELD)
+    venv.reset()
+    with pytest.raises(ValueError, match=r"env 1 at step 2"):
+        for _ in range(3):
+            venv.step(np.zeros((2, 2), np.float32))
+
+
+class _NoSuccessInfo(gym.Wrapper):
+    def step(self, action):
+        obs, reward, terminated, truncated, _ = self.env.step(action)
+        return obs, reward, terminated, truncated, {}
+
+
+def test_missing_success_signal_raises_at_first_step():
+    env = ProgressRewardWrapper(_NoSuccessInfo(gym.make(POINT_REACH)), field_kwargs=SMALL_FIELD)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="success_key="):
+        env.step(np.zeros(2, np.float32))
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, success_key="distance")
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))  # any info key can be named
+
+
+def test_learn_false_needs_a_field():
+    with pytest.raises(ValueError, match="pretrained progress_field"):
+        ProgressRewardWrapper(gym.make(POINT_REACH), learn=False)
+
+
+def test_field_loaded_from_path(pretrained_field, tmp_path):
+    pretrained_field.save(tmp_path / "pf.pt")
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), tmp_path / "pf.pt", learn=False)
+    reference = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, learn=False)
+    policy = make_expert(env, noise=0.0).act
+    np.testing.assert_array_equal(run_episode(env, policy, 2)[1], run_episode(reference, policy, 2)[1])
+
+
+def test_vec_wrapper_matches_single_env_wrapper_across_episode_ends(pretrained_field):
+    n_envs, steps = 3, 120  # several episodes per env, so terminal observations are exercised
+    venv = ProgressRewardVecWrapper(
+        DummyVecEnv([lambda: gym.make(POINT_REACH)] * n_envs), pretrained_field, learn=False
+    )
+    venv.seed(0)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, n_envs, 2)).astype(np.float32)
+    vec_rewards = np.array([venv.step(a)[1] for a in actions])
+    for i in range(n_envs):
+        env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, learn=False)
+        env.reset(seed=i)
+        rewards = []
+        for t in range(steps):
+            _, reward, terminated, truncated, _ = env.step(actions[t, i])
+            rewards.append(reward)
+            if terminated or truncated:
+                env.reset()  # DummyVecEnv resets unseeded after the first episode
+        # after the first episode the envs' RNG streams continue identically in both forms
+        np.testing.assert_allclose(vec_rewards[:, i], rewards, atol=1e-5)
+
+
+def test_sb3_ppo_and_sac_train_on_wrapped_env():
+    from stable_baselines3 import PPO, SAC
+
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64)
+    PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=1, seed=0, device="cpu").learn(1024)
+    assert env.progress_field.buffer.num_added > 10
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64)
+    SAC("MlpPolicy", env, learning_starts=500, batch_size=32, seed=0, device="cpu").learn(1000)
+    assert env.progress_field.num_updates > 0
