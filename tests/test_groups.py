@@ -66,7 +66,11 @@ class FarPointReachEnv(PointReachEnv):
     task_name = "far-point-reach"
 
 
-for _env_id, _entry_point in ((COUNTDOWN, CountdownEnv), (UNSEEDED, UnseededPointReachEnv), (FAR_REACH, FarPointReachEnv)):
+for _env_id, _entry_point in (
+    (COUNTDOWN, CountdownEnv),
+    (UNSEEDED, UnseededPointReachEnv),
+    (FAR_REACH, FarPointReachEnv),
+):
     if _env_id not in gym.registry:
         gym.register(id=_env_id, entry_point=_entry_point, max_episode_steps=20)
 
@@ -122,7 +126,9 @@ def test_seeds_count_per_env_id_in_multi_task_runs():
 
 def test_env_that_ignores_the_seed_raises_a_clear_error():
     venv = make_group_vec_env(UNSEEDED, n_groups=2, group_size=3)
-    with pytest.raises(ValueError, match=rf"group 0 \({UNSEEDED}\).*cannot reset reproducibly.*reset\(seed=\.\.\.\)"):
+    with pytest.raises(
+        ValueError, match=rf"group 0 \({UNSEEDED}\).*cannot reset reproducibly.*reset\(seed=\.\.\.\)"
+    ):
         venv.reset(0)
 
 
@@ -174,7 +180,9 @@ def test_collect_episodes_one_masked_episode_per_env(chunk_size):
         n_env_steps = int(lengths[j // 2])
         n_chunks = -(-n_env_steps // chunk_size)
         assert episode.env_index == j and episode.group == j // 2 and episode.seed == 1 + j // 2
-        assert episode.env_steps == n_env_steps == venv.envs[j].unwrapped.step_calls  # never stepped after the end
+        assert (
+            episode.env_steps == n_env_steps == venv.envs[j].unwrapped.step_calls
+        )  # never stepped after the end
         assert episode.episode_return == n_env_steps
         assert episode.num_steps == n_chunks
         assert episode.observations.shape == (n_chunks + 1, venv.flat_dim)
@@ -185,7 +193,9 @@ def test_collect_episodes_one_masked_episode_per_env(chunk_size):
         steps_left = episode.observations[:, -2]
         assert steps_left[0] == n_env_steps and steps_left[-1] == 0
         np.testing.assert_array_equal(episode.features[:, 0], steps_left)
-        np.testing.assert_array_equal(episode.observations[:, :16], np.tile(tokenize_instruction("count down"), (n_chunks + 1, 1)))
+        np.testing.assert_array_equal(
+            episode.observations[:, :16], np.tile(tokenize_instruction("count down"), (n_chunks + 1, 1))
+        )
     # one call per decision step on the active envs, then one on all terminals
     n_chunks_per_group = -(-lengths // chunk_size)
     expected = [2 * int((n_chunks_per_group > t).sum()) for t in range(n_chunks_per_group.max())]
@@ -205,7 +215,11 @@ def test_collect_episodes_without_terminal_features_or_features():
     episodes, _ = venv.collect_episodes(no_features, 0)
     assert episodes[0].features is None
     trajectory = episodes[0].to_trajectory()
-    assert trajectory.task == "countdown" and trajectory.num_steps == 2 and trajectory.info["source"] == "rollout"
+    assert (
+        trajectory.task == "countdown"
+        and trajectory.num_steps == 2
+        and trajectory.info["source"] == "rollout"
+    )
 
 
 def test_policy_output_is_checked():

@@ -38,7 +38,9 @@ def test_backward_and_stalled_chunks_get_less_advantage(trained_field):
     away = start - 0.1 * (goal - start) / np.linalg.norm(goal - start)
 
     def advantage_of_first_step(next_position):
-        positions = [start, next_position] + [goal + (next_position - goal) * (1 - k / 12) for k in range(1, 13)]
+        positions = [start, next_position] + [
+            goal + (next_position - goal) * (1 - k / 12) for k in range(1, 13)
+        ]
         observations = np.array([np.concatenate([p, goal]) for p in positions], dtype=np.float32)
         return trained_field.advantage(observations, task="point-reach", success=True)[0]
 
@@ -55,7 +57,9 @@ def test_failure_uses_prototype_and_success_uses_own_terminal(trained_field, poi
         z = trained_field.target_head.embed(torch.as_tensor(failure.observations))
         expected_values = -torch.linalg.norm(z - prototype, dim=-1).numpy()
     expected = -1.0 + expected_values[1:] - expected_values[:-1]
-    np.testing.assert_allclose(trained_field.advantage(failure.observations, "point-reach", False), expected, atol=1e-5)
+    np.testing.assert_allclose(
+        trained_field.advantage(failure.observations, "point-reach", False), expected, atol=1e-5
+    )
 
     success = next(tr for tr in point_reach_demos if tr.success)
     with torch.no_grad():
@@ -63,12 +67,16 @@ def test_failure_uses_prototype_and_success_uses_own_terminal(trained_field, poi
         values = -torch.linalg.norm(z - z[-1], dim=-1).numpy()
     values[-1] = 0.0
     np.testing.assert_allclose(
-        trained_field.advantage(success.observations, "point-reach", True), -1.0 + values[1:] - values[:-1], atol=1e-5
+        trained_field.advantage(success.observations, "point-reach", True),
+        -1.0 + values[1:] - values[:-1],
+        atol=1e-5,
     )
 
 
 def test_failure_of_unseen_task_has_zero_advantage(trained_field):
-    trained_field.add_trajectory(np.random.rand(6, 4).astype(np.float32), success=False, task="never-succeeded")
+    trained_field.add_trajectory(
+        np.random.rand(6, 4).astype(np.float32), success=False, task="never-succeeded"
+    )
     assert not trained_field.prototype_ready("never-succeeded")
     adv = trained_field.advantage(np.random.rand(6, 4).astype(np.float32), "never-succeeded", success=False)
     assert np.all(adv == 0.0)

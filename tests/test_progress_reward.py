@@ -37,13 +37,18 @@ def run_episode(env, policy, seed):
 
 @pytest.mark.parametrize("mode", ["add", "replace", "info"])
 def test_check_env_point_reach(mode):
-    check_env(ProgressRewardWrapper(gym.make(POINT_REACH), mode=mode, field_kwargs=SMALL_FIELD), skip_render_check=True)
+    check_env(
+        ProgressRewardWrapper(gym.make(POINT_REACH), mode=mode, field_kwargs=SMALL_FIELD),
+        skip_render_check=True,
+    )
 
 
 def test_check_env_fetch_reach():
     gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
     gym.register_envs(gymnasium_robotics)
-    check_env(ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD), skip_render_check=True)
+    check_env(
+        ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD), skip_render_check=True
+    )
 
 
 def test_check_env_metaworld_reach():
@@ -83,7 +88,9 @@ def test_modes_and_original_reward_kept(pretrained_field):
     policy = make_expert(gym.make(POINT_REACH), noise=0.0).act
     out = {}
     for mode in ("add", "replace", "info"):
-        env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode=mode, scale=2.0, learn=False)
+        env = ProgressRewardWrapper(
+            gym.make(POINT_REACH), pretrained_field, mode=mode, scale=2.0, learn=False
+        )
         out[mode] = run_episode(env, policy, seed=5)
     adv = np.array([i["progress_advantage"] for i in out["info"][0][1:]])
     env_reward = out["info"][1]
@@ -103,9 +110,13 @@ def test_frozen_field_is_deterministic(pretrained_field):
 
 
 def test_prototype_goal_not_ready_until_a_success():
-    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=32)
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=32
+    )
     infos, _ = run_episode(env, make_expert(env, noise=0.0).act, seed=0)
-    assert not any(i["progress_ready"] for i in infos) and all(i["progress_advantage"] == 0 for i in infos[1:])
+    assert not any(i["progress_ready"] for i in infos) and all(
+        i["progress_advantage"] == 0 for i in infos[1:]
+    )
     assert env.progress_field.buffer.num_added == 1 and env.progress_field.prototype_ready("point-reach")
     infos, _ = run_episode(env, make_expert(env, noise=0.0).act, seed=1)
     assert all(i["progress_ready"] for i in infos)
@@ -125,7 +136,9 @@ def test_online_learning_schedule():
 def test_hindsight_relabelling_of_failed_goal_env_episodes():
     gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
     gym.register_envs(gymnasium_robotics)
-    env = ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gradient_steps=2, batch_size=32)
+    env = ProgressRewardWrapper(
+        gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gradient_steps=2, batch_size=32
+    )
     rng = np.random.default_rng(0)
     failures = 0
     for seed in range(3):
@@ -218,9 +231,13 @@ def test_vec_wrapper_matches_single_env_wrapper_across_episode_ends(pretrained_f
 def test_sb3_ppo_and_sac_train_on_wrapped_env():
     from stable_baselines3 import PPO, SAC
 
-    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64)
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64
+    )
     PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=1, seed=0, device="cpu").learn(1024)
     assert env.progress_field.buffer.num_added > 10
-    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64)
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64
+    )
     SAC("MlpPolicy", env, learning_starts=500, batch_size=32, seed=0, device="cpu").learn(1000)
     assert env.progress_field.num_updates > 0

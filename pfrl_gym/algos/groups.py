@@ -96,7 +96,12 @@ class GroupEpisode:
         """The episode as a Progress-Field :class:`~pfrl_gym.data.Trajectory` (source ``"rollout"``)."""
         info = {"source": "rollout", "seed": self.seed, "group": self.group, "env_steps": self.env_steps}
         return Trajectory(
-            self.observations, self.success, self.task, actions=self.actions, instruction=self.instruction, info=info
+            self.observations,
+            self.success,
+            self.task,
+            actions=self.actions,
+            instruction=self.instruction,
+            info=info,
         )
 
 
@@ -136,7 +141,13 @@ class RolloutStats:
 
     def as_dict(self, prefix: str = "rollout/") -> dict[str, float]:
         """Scalars for a logger, e.g. ``{"rollout/success_rate": 0.5, ...}``."""
-        names = ("success_rate", "mean_episode_length", "total_env_steps", "uniform_groups", "all_fail_groups")
+        names = (
+            "success_rate",
+            "mean_episode_length",
+            "total_env_steps",
+            "uniform_groups",
+            "all_fail_groups",
+        )
         return {prefix + name: float(getattr(self, name)) for name in names}
 
 
@@ -161,7 +172,8 @@ class GroupRolloutEnv:
         _check_positive_int(group_size, "group_size")
         if len(envs) == 0 or len(envs) % group_size != 0:
             raise ValueError(
-                f"got {len(envs)} envs for group_size={group_size}; pass n_groups * group_size envs, group-major"
+                f"got {len(envs)} envs for group_size={group_size}; "
+                "pass n_groups * group_size envs, group-major"
             )
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be a non-negative int, got {seed!r}")
@@ -176,7 +188,9 @@ class GroupRolloutEnv:
         self._check_spaces()
         self.group_ids = np.repeat(np.arange(self.n_groups), self.group_size)
         self.horizons = np.array([self._horizon(j) for j in range(self.num_envs)])
-        self.task_names = [_task_name(env, self.env_ids[k]) for env, k in zip(self.envs, self.group_ids)]
+        self.task_names = [
+            _task_name(env, self.env_ids[k]) for env, k in zip(self.envs, self.group_ids, strict=True)
+        ]
         self._seed_counts, self._seed_ranks = _seed_counters(self.env_ids)
         self.flat_dim = flat_observation_dim(self.observation_space)
         self.action_dim = int(np.prod(self.action_space.shape))
@@ -218,8 +232,9 @@ class GroupRolloutEnv:
         horizon = None if spec is None else spec.max_episode_steps
         if horizon is None:
             raise ValueError(
-                f"env {j} ({self.env_ids[j // self.group_size]}) has no time limit, so an episode may never end; "
-                "register it with max_episode_steps or pass max_episode_steps= to make_group_vec_env"
+                f"env {j} ({self.env_ids[j // self.group_size]}) has no time limit, so an episode may "
+                "never end; register it with max_episode_steps or pass max_episode_steps= to "
+                "make_group_vec_env"
             )
         return int(horizon)
 
@@ -257,14 +272,17 @@ class GroupRolloutEnv:
                 k = int(np.flatnonzero(differs)[0])
                 raise ValueError(
                     f"the {self.group_size} envs of group {k} ({self.env_ids[k]}) started from different "
-                    f"observations after reset(seed={int(self.group_seeds[k])}): {self.env_ids[k]} cannot reset "
-                    "reproducibly, so its rollouts cannot form GRPO groups. Make the env's reset(seed=...) "
-                    "deterministic (draw the start from self.np_random after super().reset(seed=seed), and for "
-                    "Meta-World build every env with the same benchmark_seed)."
+                    f"observations after reset(seed={int(self.group_seeds[k])}): {self.env_ids[k]} cannot "
+                    "reset reproducibly, so its rollouts cannot form GRPO groups. Make the env's "
+                    "reset(seed=...) deterministic (draw the start from self.np_random after "
+                    "super().reset(seed=seed), and for Meta-World build every env with the same "
+                    "benchmark_seed)."
                 )
 
-    def step(self, actions: np.ndarray) -> tuple[ObservationBatch, np.ndarray, np.ndarray, list[dict[str, Any]]]:
-        """Step the still-active envs with their rows of ``actions`` (``(num_envs, D)``; other rows are ignored).
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[ObservationBatch, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Step the active envs with their rows of ``actions``, ``(num_envs, D)`` (other rows are ignored).
 
         Finished envs are masked: not stepped, their last observation repeated, reward 0,
         info ``{}``. Actions are passed on as given (clip them first; see :meth:`collect_episodes`).
@@ -278,23 +296,36 @@ class GroupRolloutEnv:
                 f"step needs actions of shape ({self.num_envs}, {self.action_dim}) (one row per env, "
                 f"masked rows ignored), got {actions.shape}"
             )
-        rewards, infos = self._advance(actions)
-        return _copy(self._obs), rewards, ~self.active, infos
-
-    def _advance(self, actions: np.ndarray) -> tuple[np.ndarray, list[dict[str, Any]]]:
-        """Step every active env with its row of ``actions``; update the buffers and the mask."""
+        index = np.flatnonzero(self.active)
         rewards = np.zeros(self.num_envs, dtype=np.float32)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for j in np.flatnonzero(self.active):
-            observation, reward, terminated, truncated, info = self.envs[j].step(actions[j])
-            _write(self._obs, j, observation)
-            rewards[j] = reward
-            self.returns[j] += float(reward)
-            self.env_steps[j] += info.get("chunk_steps", 1)
-            self.successes[j] |= bool(step_succeeded(info))
-            if terminated or truncated:
-                self.active[j] = False
+        rewards[index], step_infos = self._advance(index, actions)
+        for j, info in zip(index.tolist(), step_infos, strict=True):
             infos[j] = info
+        return _copy(self._obs), rewards, ~self.active, infos
+
+    def _advance(self, index: np.ndarray, actions: np.ndarray) -> tuple[list[float], list[dict[str, Any]]]:
+        """Step the envs ``index`` (the active ones) with their rows of ``actions``.
+
+        Writes their observations into the batch buffer and updates returns, env steps,
+        successes and the mask with one array operation each (the loop only steps envs).
+        """
+        rewards, infos, ended = [], [], []
+        leaves = list(self._obs.items()) if isinstance(self._obs, dict) else None
+        for j in index.tolist():
+            observation, reward, terminated, truncated, info = self.envs[j].step(actions[j])
+            if leaves is None:
+                self._obs[j] = observation
+            else:
+                for key, array in leaves:
+                    array[j] = observation[key]
+            rewards.append(float(reward))
+            infos.append(info)
+            ended.append(terminated or truncated)
+        self.returns[index] += rewards
+        self.env_steps[index] += [info.get("chunk_steps", 1) for info in infos]
+        self.successes[index] |= [bool(step_succeeded(info)) for info in infos]
+        self.active[index[np.asarray(ended, dtype=bool)]] = False
         return rewards, infos
 
     # --- whole episodes ------------------------------------------------------------------
@@ -346,7 +377,7 @@ class GroupRolloutEnv:
                 features[index, t] = h
             step_actions[index] = np.clip(chunk, low, high) if clip_actions else chunk
             lengths[index] += 1
-            self._advance(step_actions)
+            self._advance(index, step_actions)
             t += 1
         rows = np.arange(self.num_envs)
         flat[rows, lengths] = flatten_observations(self.observation_space, observations)
@@ -386,10 +417,14 @@ class GroupRolloutEnv:
                 f"it must return ({n}, {self.action_dim}) (one action chunk per observation)"
             )
         if log_probs.size != n:
-            raise ValueError(f"policy_fn returned log_probs of shape {log_probs.shape}; it must return ({n},)")
+            raise ValueError(
+                f"policy_fn returned log_probs of shape {log_probs.shape}; it must return ({n},)"
+            )
         features = None if output[2] is None else np.asarray(output[2], dtype=np.float32)
         if features is not None and (features.ndim != 2 or features.shape[0] != n):
-            raise ValueError(f"policy_fn returned features of shape {features.shape}; it must return ({n}, F)")
+            raise ValueError(
+                f"policy_fn returned features of shape {features.shape}; it must return ({n}, F)"
+            )
         return actions.reshape(n, self.action_dim), log_probs.reshape(n), features
 
     def _episode(
@@ -440,7 +475,7 @@ def make_group_vec_env(
     instruction: bool | str | Sequence[str] = True,
     max_episode_steps: int | None = None,
 ) -> GroupRolloutEnv:
-    """Make a :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
+    """A :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
 
     With several env ids (one policy on many tasks, e.g. Meta-World MT10), groups are
     assigned to tasks round-robin: group ``k`` runs ``env_ids[k % len(env_ids)]``, so
@@ -533,7 +568,8 @@ def _check_observation_space(space: spaces.Space) -> None:
     leaves = space.spaces.values() if isinstance(space, spaces.Dict) else [space]
     if not all(isinstance(leaf, spaces.Box) for leaf in leaves):
         raise ValueError(
-            f"group envs need a Box observation space or a flat Dict of Boxes (InstructionWrapper's), got {space}"
+            "group envs need a Box observation space or a flat Dict of Boxes (InstructionWrapper's), "
+            f"got {space}"
         )
 
 

@@ -129,7 +129,9 @@ class ObservationLayout:
             context = context.reshape(len(state), self.context_length).round().long()
             return state, context
         task = th.as_tensor(observation[TASK_KEY], device=device).reshape(len(state), -1)
-        if task.shape[1] == 1:  # index form (VecEnv / SB3 buffers)
+        if self.num_embeddings == 1:  # a single task: index and one-hot are indistinguishable
+            context = th.zeros(len(state), 1, dtype=th.long, device=device)
+        elif task.shape[1] == 1:  # index form (VecEnv / SB3 buffers)
             context = task.round().long() - self.task_start
         elif task.shape[1] == self.num_embeddings:  # one-hot form (SB3 preprocess_obs)
             context = task.argmax(dim=1, keepdim=True)

@@ -62,7 +62,9 @@ class TrajectoryBuffer:
 
     def __init__(self, feature_dim: int, capacity: int = 1_000_000, chunk_size: int = 1):
         if chunk_size <= 0:
-            raise ValueError(f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}")
+            raise ValueError(
+                f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}"
+            )
         if feature_dim <= 0:
             raise ValueError(f"feature_dim must be positive, got {feature_dim}")
         if capacity < 2:
@@ -111,7 +113,9 @@ class TrajectoryBuffer:
         check_finite(observations, "trajectory observations")
         rows = len(observations)
         if rows > self.capacity:
-            raise ValueError(f"a trajectory of {rows} steps does not fit a buffer of capacity {self.capacity}")
+            raise ValueError(
+                f"a trajectory of {rows} steps does not fit a buffer of capacity {self.capacity}"
+            )
         start = self._write if self._write + rows <= self.capacity else 0
         while self._slots and self._overlaps(self._slots[0], start, rows):
             self._slots.popleft()
@@ -135,7 +139,13 @@ class TrajectoryBuffer:
         if self._index_cache is None:
             slots = np.array([(s, n, ok, k) for s, n, ok, k in self._slots], dtype=np.int64).reshape(-1, 4)
             transitions = slots[:, 1] - 1
-            self._index_cache = (slots[:, 0], transitions, np.cumsum(transitions), slots[:, 2].astype(bool), slots[:, 3])
+            self._index_cache = (
+                slots[:, 0],
+                transitions,
+                np.cumsum(transitions),
+                slots[:, 2].astype(bool),
+                slots[:, 3],
+            )
         return self._index_cache
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> TupleBatch:

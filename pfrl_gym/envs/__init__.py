@@ -11,7 +11,14 @@ import gymnasium as gym
 from pfrl_gym.envs.experts import NoisyExpert, ScriptedExpert, make_expert, register_expert
 from pfrl_gym.envs.point_reach import PointReachEnv, PointReachExpert
 
-__all__ = ["PointReachEnv", "PointReachExpert", "ScriptedExpert", "NoisyExpert", "make_expert", "register_expert"]
+__all__ = [
+    "PointReachEnv",
+    "PointReachExpert",
+    "ScriptedExpert",
+    "NoisyExpert",
+    "make_expert",
+    "register_expert",
+]
 
 POINT_REACH_ID = "pfrl_gym/PointReach-v0"
 

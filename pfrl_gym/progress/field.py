@@ -30,7 +30,12 @@ from pfrl_gym.data.buffer import TrajectoryBuffer, TupleBatch
 from pfrl_gym.data.trajectory import TaskKey, Trajectory, check_finite
 from pfrl_gym.progress.baselines import DirectScalarHead, MLPReadoutHead
 from pfrl_gym.progress.head import ProgressFieldHead, ValueHead
-from pfrl_gym.progress.losses import expectile_td_loss, goal_contrastive_loss, step_calibration_loss, td_residual
+from pfrl_gym.progress.losses import (
+    expectile_td_loss,
+    goal_contrastive_loss,
+    step_calibration_loss,
+    td_residual,
+)
 from pfrl_gym.progress.prototypes import GoalPrototypes
 
 __all__ = ["ProgressField", "ProgressFieldConfig", "LOSS_TERMS", "ABLATIONS", "Encoder"]
@@ -49,6 +54,17 @@ ABLATIONS: dict[str, tuple[str, ...]] = {
     "no_sub": ("td", "step", "con"),
     "td_only": ("td",),
 }
+
+
+@dataclass
+class _Goals:
+    """The distinct terminals of a batch: which one each sample uses, and their labels."""
+
+    of_sample: torch.Tensor
+    success: torch.Tensor
+    task: torch.Tensor
+
+
 HEADS = {"field": ProgressFieldHead, "scalar": DirectScalarHead, "readout": MLPReadoutHead}
 
 
@@ -123,7 +139,9 @@ class ProgressField:
         seed: int = 0,
     ):
         if chunk_size <= 0:
-            raise ValueError(f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}")
+            raise ValueError(
+                f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}"
+            )
         if feature_dim <= 0:
             raise ValueError(f"feature_dim must be positive, got {feature_dim}")
         if head not in HEADS:
@@ -154,7 +172,9 @@ class ProgressField:
         self.head = _build_head(self.config).to(self.device)
         self.target_head = copy.deepcopy(self.head).requires_grad_(False)
         self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay)
-        self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, seed=seed, device=self.device)
+        self.prototypes = GoalPrototypes(
+            self.head_embed_dim, prototype_momentum, seed=seed, device=self.device
+        )
         self.buffer: TrajectoryBuffer | None = None
         if observation_dim is not None:
             self.buffer = TrajectoryBuffer(observation_dim, capacity, chunk_size)
@@ -187,7 +207,9 @@ class ProgressField:
     def add(self, trajectory: Trajectory) -> None:
         """Store a trajectory for training (its terminal is its goal ``o_g``)."""
         if self.buffer is None:
-            self.buffer = TrajectoryBuffer(trajectory.feature_dim, self.config.capacity, self.config.chunk_size)
+            self.buffer = TrajectoryBuffer(
+                trajectory.feature_dim, self.config.capacity, self.config.chunk_size
+            )
             self.config.observation_dim = trajectory.feature_dim
         self.buffer.add(trajectory)
 
@@ -228,27 +250,49 @@ class ProgressField:
         :return: the loss terms and value statistics as floats.
         """
         if self.buffer is None or len(self.buffer) == 0:
-            raise ValueError("update() needs data, but the progress field's buffer is empty: call add_trajectory first")
+            raise ValueError(
+                "update() needs data, but the progress field's buffer is empty: call add_trajectory first"
+            )
         batch = self.buffer.sample(batch_size, self.rng)
-        rows = np.concatenate([batch.t, batch.t_next, batch.u, batch.g])
-        h_t, h_next, h_u, h_g = self._features(self.buffer.observations[rows], encoder).chunk(4)
-        loss, metrics, target_goal = self._loss(batch, h_t, h_next, h_u, h_g)
+        # many samples share a terminal: embed each distinct goal once
+        goal_rows, first, goal_of_sample = np.unique(batch.g, return_index=True, return_inverse=True)
+        rows = np.concatenate([batch.t, batch.t_next, batch.u, goal_rows])
+        h_t, h_next, h_u, h_goals = self._features(self.buffer.observations[rows], encoder).split(
+            [batch_size, batch_size, batch_size, len(goal_rows)]
+        )
+        goals = _Goals(
+            of_sample=torch.as_tensor(goal_of_sample, device=self.device),
+            success=torch.as_tensor(batch.success[first], device=self.device),
+            task=torch.as_tensor(batch.task[first], device=self.device),
+        )
+        loss, metrics, target_goals = self._loss(batch, h_t, h_next, h_u, h_goals, goals)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
         self._soft_update_target()
-        success = torch.as_tensor(batch.success, device=self.device)
-        task = torch.as_tensor(batch.task, device=self.device)
-        metrics["prototypes_updated"] = float(self.prototypes.update(target_goal, task, success))
+        metrics["prototypes_updated"] = float(self.prototypes.update(target_goals, goals.task, goals.success))
         self.num_updates += 1
         return metrics
 
-    def _loss(self, batch: TupleBatch, h_t, h_next, h_u, h_g) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
+    def _loss(
+        self,
+        batch: TupleBatch,
+        h_t: torch.Tensor,
+        h_next: torch.Tensor,
+        h_u: torch.Tensor,
+        h_goals: torch.Tensor,
+        goals: _Goals,
+    ) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
+        """``L_PF`` (eq. pf_loss) on one batch; ``h_goals`` holds each distinct terminal once."""
         cfg, device = self.config, self.device
-        z_t, z_u, z_g = self.head.embed(torch.cat([h_t, h_u, h_g])).chunk(3)
+        n = len(h_t)
+        z_t, z_u, z_goals = self.head.embed(torch.cat([h_t, h_u, h_goals])).split([n, n, len(h_goals)])
+        z_g = z_goals[goals.of_sample]
         with torch.no_grad():
-            zbar_next, zbar_u, zbar_g = self.target_head.embed(torch.cat([h_next, h_u, h_g])).chunk(3)
-            target_next_g = self.target_head.score(zbar_next, zbar_g)
+            zbar_next, zbar_u, zbar_goals = self.target_head.embed(torch.cat([h_next, h_u, h_goals])).split(
+                [n, n, len(h_goals)]
+            )
+            target_next_g = self.target_head.score(zbar_next, zbar_goals[goals.of_sample])
             target_next_u = self.target_head.score(zbar_next, zbar_u)
         value_g = self.head.score(z_t, z_g)
         reached_g = torch.as_tensor(batch.next_is_goal, device=device)
@@ -259,12 +303,8 @@ class ProgressField:
         if "step" in cfg.losses:
             terms["step_loss"] = step_calibration_loss(value_g, d_g)
         if "con" in cfg.losses:
-            first = _first_occurrence(batch.g)
             terms["con_loss"] = goal_contrastive_loss(
-                z_g[first],
-                torch.as_tensor(batch.success[first], device=device),
-                torch.as_tensor(batch.task[first], device=device),
-                cfg.contrastive_temperature,
+                z_goals, goals.success, goals.task, cfg.contrastive_temperature
             )
         if "sub" in cfg.losses and batch.has_subgoal.any():
             has_u = torch.as_tensor(batch.has_subgoal, device=device)
@@ -289,7 +329,7 @@ class ProgressField:
                 td_positive_fraction=float((residual > 0).float().mean()),
                 step_error=float((value_g + d_g).abs().mean()),
             )
-        return total, metrics, zbar_g
+        return total, metrics, zbar_goals
 
     @torch.no_grad()
     def _soft_update_target(self) -> None:
@@ -317,7 +357,11 @@ class ProgressField:
 
     def prototype_ready(self, task: TaskKey) -> bool:
         """Whether ``task`` has a goal prototype (at least one successful terminal seen in an update)."""
-        return self.buffer is not None and task in self.buffer.tasks and self.prototypes.ready(self.task_index(task))
+        return (
+            self.buffer is not None
+            and task in self.buffer.tasks
+            and self.prototypes.ready(self.task_index(task))
+        )
 
     @torch.no_grad()
     def trajectory_values(
@@ -343,7 +387,9 @@ class ProgressField:
             if trajectory.success:
                 goal = z[-1]
             else:
-                goal = self.prototypes.get(self.task_index(trajectory.task)) if self.buffer is not None else None
+                goal = (
+                    self.prototypes.get(self.task_index(trajectory.task)) if self.buffer is not None else None
+                )
                 if goal is None:
                     values.append(None)
                     continue
@@ -353,7 +399,9 @@ class ProgressField:
             values.append(trajectory_value.cpu().numpy())
         return values
 
-    def advantages(self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None) -> list[np.ndarray]:
+    def advantages(
+        self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None
+    ) -> list[np.ndarray]:
         """``A_prog_t = -1 + V_bar(o_{t+}, o_g) - V_bar(o_t, o_g)`` for every ``t = 0 .. T-1`` (eq. progress_advantage).
 
         Each stored step is a possible chunk start, with ``t+ = min(t + H, T)``; with
@@ -361,7 +409,9 @@ class ProgressField:
         Goals as in :meth:`trajectory_values`; a failure without a task prototype gets zeros.
         """
         results = []
-        for trajectory, values in zip(trajectories, self.trajectory_values(trajectories, encoder), strict=True):
+        for trajectory, values in zip(
+            trajectories, self.trajectory_values(trajectories, encoder), strict=True
+        ):
             steps = trajectory.num_steps
             if values is None:
                 results.append(np.zeros(steps, dtype=np.float32))
@@ -435,7 +485,9 @@ class ProgressField:
             buffer_state = {k: v.numpy() if torch.is_tensor(v) else v for k, v in state["buffer"].items()}
             field.buffer = TrajectoryBuffer.from_state_dict(buffer_state)
         elif state["tasks"]:
-            field.buffer = TrajectoryBuffer(config["observation_dim"], config["capacity"], config["chunk_size"])
+            field.buffer = TrajectoryBuffer(
+                config["observation_dim"], config["capacity"], config["chunk_size"]
+            )
             for task in state["tasks"]:
                 field.buffer.task_index(task)
         field.rng = _rng_from_strings(state["rng"])
@@ -451,7 +503,9 @@ class ProgressField:
         try:
             state = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as error:  # torch raises several types for truncated or foreign files
-            raise ValueError(f"{path} is not a readable progress-field checkpoint ({error}); re-save it") from error
+            raise ValueError(
+                f"{path} is not a readable progress-field checkpoint ({error}); re-save it"
+            ) from error
         return cls.from_state_dict(state, device=device)
 
 
@@ -461,7 +515,9 @@ def _resolve_losses(losses: Sequence[str] | str | None, supports_contrastive: bo
         return tuple(t for t in LOSS_TERMS if supports_contrastive or t != "con")
     if isinstance(losses, str):
         if losses not in ABLATIONS:
-            raise ValueError(f"unknown loss preset {losses!r}; choose one of {sorted(ABLATIONS)} or a tuple of terms")
+            raise ValueError(
+                f"unknown loss preset {losses!r}; choose one of {sorted(ABLATIONS)} or a tuple of terms"
+            )
         losses = ABLATIONS[losses]
     unknown = [term for term in losses if term not in LOSS_TERMS]
     if unknown:
@@ -482,12 +538,6 @@ def _build_head(config: ProgressFieldConfig) -> ValueHead:
         return HEADS[config.head](config.feature_dim, config.embed_dim, config.hidden_dim, config.n_blocks)
     finally:
         torch.random.set_rng_state(generator_state)
-
-
-def _first_occurrence(indices: np.ndarray) -> np.ndarray:
-    """Positions of the first occurrence of each distinct value (one anchor per stored terminal)."""
-    _, first = np.unique(indices, return_index=True)
-    return np.sort(first)
 
 
 def _rng_state_to_strings(rng: np.random.Generator) -> dict:

@@ -10,7 +10,13 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
-__all__ = ["expectile_loss", "td_residual", "expectile_td_loss", "step_calibration_loss", "goal_contrastive_loss"]
+__all__ = [
+    "expectile_loss",
+    "td_residual",
+    "expectile_td_loss",
+    "step_calibration_loss",
+    "goal_contrastive_loss",
+]
 
 
 def expectile_loss(residual: torch.Tensor, expectile: float) -> torch.Tensor:
@@ -45,7 +51,9 @@ def expectile_td_loss(
     return _masked_mean(losses, mask)
 
 
-def step_calibration_loss(value: torch.Tensor, chunks_to_goal: torch.Tensor, mask: torch.Tensor | None = None):
+def step_calibration_loss(
+    value: torch.Tensor, chunks_to_goal: torch.Tensor, mask: torch.Tensor | None = None
+):
     """``L_step = E[(V(o_t, o_g) + d(t, g))^2]`` with ``d = (g - t) / H`` (eq. pf_step)."""
     return _masked_mean((value + chunks_to_goal).pow(2), mask)
 

@@ -20,7 +20,9 @@ class GoalPrototypes:
     :param seed: seed of the random initialisation.
     """
 
-    def __init__(self, embed_dim: int, momentum: float = 0.95, seed: int = 0, device: torch.device | str = "cpu"):
+    def __init__(
+        self, embed_dim: int, momentum: float = 0.95, seed: int = 0, device: torch.device | str = "cpu"
+    ):
         if not 0.0 <= momentum < 1.0:
             raise ValueError(f"prototype momentum must be in [0, 1), got {momentum}")
         self.embed_dim = int(embed_dim)
@@ -74,6 +76,8 @@ class GoalPrototypes:
 
     def load_state_dict(self, state: dict) -> None:
         self.embed_dim, self.momentum = int(state["embed_dim"]), float(state["momentum"])
-        self.vectors = {int(k): v.to(self.device) for k, v in zip(state["tasks"], state["vectors"], strict=True)}
+        self.vectors = {
+            int(k): v.to(self.device) for k, v in zip(state["tasks"], state["vectors"], strict=True)
+        }
         self.updates = {int(k): int(n) for k, n in zip(state["tasks"], state["updates"], strict=True)}
         self._generator.set_state(state["generator"])

@@ -103,7 +103,9 @@ class ProgressShaper:
         if isinstance(progress_field, str | os.PathLike):
             progress_field = ProgressField.load(progress_field)
         if not learn and progress_field is None:
-            raise ValueError("learn=False needs a pretrained progress_field (a ProgressField or a path to one)")
+            raise ValueError(
+                "learn=False needs a pretrained progress_field (a ProgressField or a path to one)"
+            )
         self.goal_env = is_goal_space(observation_space)
         self.observation_space = observation_space
         self.n_envs = n_envs
@@ -168,14 +170,17 @@ class ProgressShaper:
     # --------------------------------------------------------------- lifecycle
     def on_reset(self, observations: list[Any], env_indices: np.ndarray) -> list[dict[str, Any]]:
         """Start new episodes for ``env_indices``; returns the info entries to add."""
-        states = np.stack([self._state_features(o, i) for o, i in zip(observations, env_indices, strict=True)])
+        states = np.stack(
+            [self._state_features(o, i) for o, i in zip(observations, env_indices, strict=True)]
+        )
         for obs, i, state in zip(observations, env_indices, states, strict=True):
             self.episodes[i] = [state]
             if self.goal_env:
                 self.goals[i] = np.asarray(self.goal_features(obs), np.float32).ravel()
         self.values[env_indices], self.ready[env_indices] = self._values(states, env_indices)
         return [
-            {"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])} for i in env_indices
+            {"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])}
+            for i in env_indices
         ]
 
     def on_step(
@@ -197,9 +202,11 @@ class ProgressShaper:
         ready = self.ready & next_ready
         advantages = np.where(ready, -1.0 + next_values - self.values, 0.0).astype(np.float32)
         rewards = np.asarray(rewards, dtype=np.float32)
-        shaped = {"add": rewards + self.scale * advantages, "replace": self.scale * advantages, "info": rewards}[
-            self.mode
-        ]
+        shaped = {
+            "add": rewards + self.scale * advantages,
+            "replace": self.scale * advantages,
+            "info": rewards,
+        }[self.mode]
         for i, info in enumerate(infos):
             self.episodes[i].append(states[i])
             info["progress_advantage"] = float(advantages[i])

@@ -1,12 +1,13 @@
 """Scripted experts for the ALOHA tasks: timed phases of end-effector goals, tracked in closed loop.
 
 Each expert plans a list of :class:`Phase` at ``reset`` (ACT's scripted policies in
-spirit: approach, descend, grasp, carry, meet, release). A phase lasts a fixed number
-of control steps and gives one :class:`ArmGoal` per arm, recomputed from the current
-observation at every step, so the approach follows the object while it sits on the
-table. The action moves each EE target straight at its goal at a bounded speed
-(a saturated proportional controller), which also undoes action noise added by
-:func:`pfrl_gym.envs.make_expert`.
+spirit: approach, descend, grasp, carry, meet, hand over or insert). A phase lasts a
+fixed number of control steps and gives one :class:`ArmGoal` per arm, computed from
+the observation (object poses, EE targets) when the phase starts or, for tracking
+phases, at every step. Each action moves an EE target straight at its goal, by a
+gain times the remaining distance and at most a speed limit (a saturated
+proportional controller), so the noise that :func:`pfrl_gym.envs.make_expert` adds
+to the actions is corrected on the next step.
 """
 
 from __future__ import annotations
@@ -74,6 +75,11 @@ def _rotate(quat: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return out
 
 
+def _x_axis(quat: np.ndarray) -> np.ndarray:
+    """The body x axis (the peg's and the socket's long axis) in world coordinates."""
+    return _rotate(quat, np.array([1.0, 0.0, 0.0]))
+
+
 @dataclass(frozen=True)
 class ArmGoal:
     """Where one arm's EE target should go: position (m), orientation (w, x, y, z), gripper (-1 closed, +1 open)."""
@@ -92,7 +98,7 @@ class Phase:
 
     ``progress`` is the fraction of the phase already done (0 at its first step).
     ``speed`` is the fraction of the env's maximum EE speed used in this phase and
-    ``gain`` the fraction of the remaining distance covered per step. With
+    ``gains`` the (left, right) fraction of the remaining distance covered per step. With
     ``track`` the goals are recomputed from every observation (to follow an object,
     or a point that moves with ``progress``); otherwise they are computed once, when
     the phase starts.
@@ -103,7 +109,7 @@ class Phase:
     goals: GoalFn
     speed: float = 1.0
     track: bool = False
-    gain: float = 1.0
+    gains: tuple[float, float] = (1.0, 1.0)
 
 
 class BimanualPhaseExpert:
@@ -169,9 +175,9 @@ class BimanualPhaseExpert:
         action = np.zeros(len(ARMS) * ACTION_DIM_PER_ARM)
         for k, (arm, goal) in enumerate(zip(ARMS, self._held_goals)):
             block = action[k * ACTION_DIM_PER_ARM : (k + 1) * ACTION_DIM_PER_ARM]
-            translation = phase.gain * (goal.position - parts[f"{arm}_ee_pos"])
+            translation = phase.gains[k] * (goal.position - parts[f"{arm}_ee_pos"])
             block[:3] = _shorten(translation, phase.speed * self.translation_scale) / self.translation_scale
-            rotation = phase.gain * _rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
+            rotation = phase.gains[k] * _rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
             block[3:6] = _shorten(rotation, phase.speed * self.rotation_scale) / self.rotation_scale
             block[6] = goal.gripper
         self._t += 1
@@ -198,7 +204,7 @@ class TransferCubeExpert(BimanualPhaseExpert):
         right_pick = quat_y(-self.pitch)
         left_meet = quat_x(np.pi / 2)
         left_wait = ArmGoal(self.meet_point - np.array([0.12, 0.0, 0.0]), left_meet, OPEN)
-        right_meet = self.meet_point + np.array([0.0, 0.0, 0.0])
+        right_meet = self.meet_point
         right_away = self.meet_point + np.array([0.15, 0.0, 0.05])
 
         def cube(p: dict[str, np.ndarray]) -> np.ndarray:
@@ -229,9 +235,11 @@ class TransferCubeExpert(BimanualPhaseExpert):
 class InsertionExpert(BimanualPhaseExpert):
     """Left arm grasps the socket, right arm the peg; both lift, the peg is aligned with the socket and pushed in.
 
-    The alignment is closed loop: every step the right EE target moves by the error
-    between the peg's tip and a point on the socket's axis, both read from the
-    observed object poses, so a peg that slipped in the gripper still goes in.
+    The alignment is closed loop on the observed object poses: every step the right EE
+    goal puts the peg's tip on a point of the socket's axis that slides in with the
+    phase's progress, turns the peg's axis onto the socket's, and holds the tip at
+    the opening while it is off the axis, so a peg that tilted in the gripper or a
+    socket pushed by action noise still meets.
 
     :param env: an ``AlohaInsertion`` env.
     :param pitch: downward pitch of both grippers while picking (radians).
@@ -239,7 +247,7 @@ class InsertionExpert(BimanualPhaseExpert):
 
     peg_half_length = 0.06
     socket_half_length = 0.06
-    peg_grasp_offset = 0.03  # EE target from the peg's centre, along +x (away from its tip)
+    peg_grasp_offset = 0.015  # EE target from the peg's centre, along +x (away from its tip)
     socket_grasp_offset = 0.03  # EE target from the socket's centre, along -x (away from its opening)
     grasp_height = 0.012  # EE target above the object's centre when grasping
     above = 0.08
@@ -247,7 +255,8 @@ class InsertionExpert(BimanualPhaseExpert):
     standoff = 0.03  # peg tip before the socket opening, while aligning
     pin_depth = 0.02  # the pin's face, inside the socket's opening
     press = 0.003  # how far the peg's tip is aimed past the pin's face
-    gain = 0.3
+    peg_gain = 0.3  # the right arm's tracking gain while aligning: low, so a peg held by friction is not shaken loose
+    entry_tolerance = 0.004  # the peg's tip waits outside the opening while further than this from the socket's axis
 
     def __init__(self, env: gym.Env, pitch: float = np.pi / 3):
         super().__init__(env)
@@ -265,7 +274,6 @@ class InsertionExpert(BimanualPhaseExpert):
         left_pick, right_pick = quat_y(self.pitch), quat_y(-self.pitch)
         left_grip = np.array([-self.socket_grasp_offset, 0.0, self.grasp_height])
         right_grip = np.array([self.peg_grasp_offset, 0.0, self.grasp_height])
-        lift = np.array([0.0, 0.0, self.above])
         latched: dict[str, np.ndarray] = {}  # set at the first aligning step
 
         def at_objects(p: dict[str, np.ndarray], height: float, gripper: float) -> tuple[ArmGoal, ArmGoal]:
@@ -296,10 +304,13 @@ class InsertionExpert(BimanualPhaseExpert):
                 offset = latched.setdefault("grip_offset", p["right_ee_pos"] - p["red_peg_joint_pos"])
                 left_hold = latched.setdefault("left_hold", p["left_ee_pos"])
                 outside = start + progress * (end - start)
+                socket_axis = _x_axis(p["blue_socket_joint_quat"])
+                miss = self._peg_tip(p) - self._socket_point(p, 0.0)
+                if np.linalg.norm(miss - (miss @ socket_axis) * socket_axis) > self.entry_tolerance:
+                    outside = max(outside, min(start, self.entry_tolerance))  # wait at the opening
                 peg_goal = p["red_peg_joint_pos"] + self._socket_point(p, outside) - self._peg_tip(p)
-                peg_axis = _rotate(p["red_peg_joint_quat"], np.array([1.0, 0.0, 0.0]))
-                socket_axis = _rotate(p["blue_socket_joint_quat"], np.array([1.0, 0.0, 0.0]))
-                right_quat = _compose(p["right_ee_quat"], _quat_from_rotvec(0.2 * np.cross(peg_axis, socket_axis)))
+                turn = np.cross(_x_axis(p["red_peg_joint_quat"]), socket_axis)
+                right_quat = _compose(p["right_ee_quat"], _quat_from_rotvec(turn))
                 return ArmGoal(left_hold, left_pick, CLOSED), ArmGoal(peg_goal + offset, right_quat, CLOSED)
 
             return goals
@@ -310,7 +321,7 @@ class InsertionExpert(BimanualPhaseExpert):
             Phase("descend", 20, lambda p, _: at_objects(p, 0.0, OPEN), 0.6, track=True),
             Phase("grasp", 15, lambda p, _: at_objects(p, 0.0, CLOSED)),
             Phase("carry", 40, carry, 0.6),
-            Phase("align", 15, peg_to(self.standoff, self.standoff), track=True, gain=self.gain),
-            Phase("insert", 35, peg_to(self.standoff, inserted), track=True, gain=self.gain),
-            Phase("hold", 20, peg_to(inserted, inserted), track=True, gain=self.gain),
+            Phase("align", 15, peg_to(self.standoff, self.standoff), track=True, gains=(1.0, self.peg_gain)),
+            Phase("insert", 35, peg_to(self.standoff, inserted), track=True, gains=(1.0, self.peg_gain)),
+            Phase("hold", 20, peg_to(inserted, inserted), track=True, gains=(1.0, self.peg_gain)),
         ]

@@ -32,6 +32,7 @@ Python modules need ``dm_control``); install it with ``pip install --no-deps gym
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -289,7 +290,14 @@ class AlohaBimanualEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, height=self.height, width=self.width)
+            try:
+                self._renderer = mujoco.Renderer(self.model, height=self.height, width=self.width)
+            except Exception as error:
+                raise RuntimeError(
+                    f"MuJoCo offscreen rendering failed (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {error}. "
+                    "Without a display, set MUJOCO_GL=egl (GPU or Mesa EGL) or MUJOCO_GL=osmesa (software) "
+                    "before starting Python, or make the env with render_mode=None."
+                ) from error
         self._renderer.update_scene(self.data, camera=self.camera)
         return self._renderer.render()
 
