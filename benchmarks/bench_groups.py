@@ -8,24 +8,25 @@ stepping the member envs in 2 worker processes would pay on this machine. Writes
 ``benchmarks/group_rollouts.md``::
 
     python benchmarks/bench_groups.py
-    python benchmarks/bench_groups.py --iterations 1 --no-metaworld
+    python benchmarks/bench_groups.py --iterations 1 --no-metaworld --output /tmp/group_rollouts.md
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import multiprocessing as mp
 import os
-import platform
-import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-import pfrl_gym  # noqa: F401  (registers the package's envs)
-from pfrl_gym.algos.groups import GroupRolloutEnv, make_group_vec_env
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import write_report  # noqa: E402
+
+import pfrl_gym  # noqa: E402, F401  (registers the package's envs)
+from pfrl_gym.algos.groups import GroupRolloutEnv, make_group_vec_env  # noqa: E402
 
 POINT_REACH = "pfrl_gym/PointReach-v0"
 METAWORLD_REACH = "pfrl_gym/MetaWorld-reach-v3"
@@ -48,9 +49,7 @@ def plain_loop(venv: GroupRolloutEnv, iteration: int, rng: np.random.Generator) 
         env.reset(seed=int(venv.iteration_seeds(iteration)[j // venv.group_size]))
         done = False
         while not done:
-            _, _, terminated, truncated, info = env.step(
-                rng.uniform(-1.0, 1.0, venv.action_dim).astype(np.float32)
-            )
+            _, _, terminated, truncated, info = env.step(rng.uniform(-1.0, 1.0, venv.action_dim).astype(np.float32))
             steps += info.get("chunk_steps", 1)
             done = terminated or truncated
     return steps
@@ -87,9 +86,7 @@ def _worker(conn, env_id: str, n_envs: int, env_kwargs: dict) -> None:
             return
 
 
-def subprocess_probe(
-    env_id: str, n_envs: int, n_steps: int, repeats: int, env_kwargs: dict
-) -> tuple[float, float]:
+def subprocess_probe(env_id: str, n_envs: int, n_steps: int, repeats: int, env_kwargs: dict) -> tuple[float, float]:
     """Steps/s of ``n_envs`` envs stepped in-process vs. over 2 worker processes, best of ``repeats``."""
     import gymnasium as gym
 
@@ -132,13 +129,11 @@ def subprocess_probe(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--iterations", type=int, default=2, help="collect iterations per config (best is kept)"
-    )
+    parser.add_argument("--iterations", type=int, default=2, help="collect iterations per config (best is kept)")
     parser.add_argument("--n-groups", type=int, default=4)
     parser.add_argument("--group-size", type=int, default=8)
     parser.add_argument("--no-metaworld", action="store_true")
-    parser.add_argument("--output", type=Path, default=Path(__file__).with_name("group_rollouts.md"))
+    parser.add_argument("--output", default="group_rollouts.md", help="report file name in benchmarks/")
     args = parser.parse_args()
 
     configs = [(POINT_REACH, 1, {}), (POINT_REACH, 5, {})]
@@ -149,10 +144,7 @@ def main() -> None:
         venv = make_group_vec_env(env_id, args.n_groups, args.group_size, chunk_size, env_kwargs=env_kwargs)
         collect, plain, length = time_collect(venv, args.iterations)
         venv.close()
-        rows.append(
-            f"| {env_id} | {chunk_size} | {length:.0f} | {collect:.0f} | {plain:.0f} "
-            f"| {collect / plain:.2f} |"
-        )
+        rows.append(f"| {env_id} | {chunk_size} | {length:.0f} | {collect:.0f} | {plain:.0f} | {collect / plain:.2f} |")
         print(rows[-1], flush=True)
     probe = []
     if not args.no_metaworld:
@@ -166,31 +158,17 @@ def main() -> None:
         ]
         print("\n".join(probe), flush=True)
 
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
-    lines = [
-        "# Group rollouts: env steps/s of GroupRolloutEnv.collect_episodes",
-        "",
-        "- command: `python benchmarks/bench_groups.py"
-        + (" --no-metaworld" if args.no_metaworld else "")
-        + "`",
-        f"- git commit: {commit or 'none'}",
-        f"- machine: {platform.platform()}, {platform.machine()}, nproc={os.cpu_count()}",
-        f"- date: {datetime.datetime.now().isoformat(timespec='seconds')}",
-        f"- load average at the end (1/5/15 min): {' / '.join(f'{x:.2f}' for x in os.getloadavg())}",
-        "",
+    body = [
         f"{args.n_groups} groups x {args.group_size} envs, uniform-random numpy policy (no network), "
         f"best of {args.iterations} iterations. `plain loop` steps the same member envs one at a time "
         "(reset with the group seed, step until done), with no batching or recording.",
         "",
-        "| env | chunk H | mean episode (env steps) | collect_episodes steps/s | plain loop steps/s "
-        "| ratio |",
+        "| env | chunk H | mean episode (env steps) | collect_episodes steps/s | plain loop steps/s | ratio |",
         "| --- | --- | --- | --- | --- | --- |",
         *rows,
     ]
     if probe:
-        lines += [
+        body += [
             "",
             "## Would 2 worker processes help? (Meta-World reach, 32 envs x 100 steps, best of 3)",
             "",
@@ -198,8 +176,7 @@ def main() -> None:
             "| --- | --- | --- |",
             *probe,
         ]
-    args.output.write_text("\n".join(lines) + "\n")
-    print(f"wrote {args.output}")
+    write_report(args.output, "Group rollouts: env steps/s of GroupRolloutEnv.collect_episodes", "\n".join(body))
 
 
 if __name__ == "__main__":

@@ -52,9 +52,7 @@ def train_bc(
     start = time.perf_counter()
     for _ in range(steps):
         index = th.randint(len(actions_t), (batch_size,), generator=generator)
-        loss = policy.imitation_loss(
-            {key: value[index] for key, value in observations.items()}, actions_t[index]
-        )
+        loss = policy.imitation_loss({key: value[index] for key, value in observations.items()}, actions_t[index])
         policy.optimizer.zero_grad()
         loss.mean().backward()
         policy.optimizer.step()
@@ -64,9 +62,7 @@ def train_bc(
     return elapsed, final_loss
 
 
-def success_rate(
-    policy: ChunkedPolicy, chunk_size: int, n_episodes: int, deterministic: bool, seed: int
-) -> float:
+def success_rate(policy: ChunkedPolicy, chunk_size: int, n_episodes: int, deterministic: bool, seed: int) -> float:
     env = make_env(chunk_size)
     th.manual_seed(seed)
     successes = 0
@@ -88,9 +84,7 @@ def tokenisation_speed(token_dims: list[int], batch_size: int, repeats: int) -> 
     )
     action_space = spaces.Box(-1, 1, (16,), np.float32)
     observations = {
-        "instruction": th.as_tensor(
-            np.tile(tokenize_instruction("pick the puck and place it"), (batch_size, 1))
-        ),
+        "instruction": th.as_tensor(np.tile(tokenize_instruction("pick the puck and place it"), (batch_size, 1))),
         "state": th.rand(batch_size, 39) * 2 - 1,
     }
     actions = th.rand(batch_size, 16) * 2 - 1
@@ -153,12 +147,8 @@ def main() -> None:
             results.append((trunk, head, n_params, *np.mean(runs, axis=0), np.min([r[2] for r in runs])))
     speed = tokenisation_speed([1, 4, 8, 16], args.batch_size, repeats=5)
 
-    by_head = {
-        head: np.mean([row[5] for row in results if row[1] == head]) for head in ("gaussian", "tokens")
-    }
-    sampled_by_head = {
-        head: np.mean([row[6] for row in results if row[1] == head]) for head in ("gaussian", "tokens")
-    }
+    by_head = {head: np.mean([row[5] for row in results if row[1] == head]) for head in ("gaussian", "tokens")}
+    sampled_by_head = {head: np.mean([row[6] for row in results if row[1] == head]) for head in ("gaussian", "tokens")}
     winner = max(by_head, key=lambda head: (by_head[head], sampled_by_head[head]))
     command = shlex.join(["python", *sys.argv])
     lines = [
@@ -187,7 +177,8 @@ def main() -> None:
         )
     lines += [
         "",
-        "BC losses are not comparable across heads (Gaussian NLL vs summed token cross-entropy).",
+        "BC losses are not comparable across heads (Gaussian NLL vs summed token cross-entropy). "
+        "Wall times come from a shared machine: compare them within one run only.",
         "",
         f"**Winner (mean deterministic success over trunks, then sampled): `{winner}`** "
         f"(gaussian {by_head['gaussian']:.2f} / sampled {sampled_by_head['gaussian']:.2f}, "

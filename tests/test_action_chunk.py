@@ -105,6 +105,17 @@ def test_success_is_true_if_any_step_succeeded():
     assert info["is_success"] is False
 
 
+def test_success_entry_is_left_out_without_a_success_signal_and_a_named_key_is_required():
+    env = ActionChunkWrapper(gym.make("Pendulum-v1"), chunk_size=2)  # reports no success at all
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(2, np.float32))
+    assert "is_success" not in info and info["chunk_steps"] == 2
+    named = ActionChunkWrapper(CountingEnv(), chunk_size=2, success_key="goal_reached")
+    named.reset()
+    with pytest.raises(ValueError, match="goal_reached"):
+        named.step(np.zeros(4, np.float32))
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_point_reach_chunks_replay_the_expert_and_stop_mid_chunk(seed):
     chunk_size = 8
@@ -112,9 +123,7 @@ def test_point_reach_chunks_replay_the_expert_and_stop_mid_chunk(seed):
     observation, _ = env.reset(seed=seed)
     steps, done, info = 0, False, {}
     while not done:
-        observation, reward, terminated, truncated, info = env.step(
-            planned_expert_chunk(observation, chunk_size)
-        )
+        observation, reward, terminated, truncated, info = env.step(planned_expert_chunk(observation, chunk_size))
         steps += info["chunk_steps"]
         done = terminated or truncated
     expected_steps = expert_episode_length(seed)
@@ -176,9 +185,7 @@ def test_subproc_vec_env_runs_chunks():
 def test_eval_callback_reads_chunk_success(tmp_path):
     make = lambda: Monitor(ActionChunkWrapper(gym.make(ENV_ID), chunk_size=4))  # noqa: E731
     model = PPO("MlpPolicy", DummyVecEnv([make]), n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
-    callback = EvalCallback(
-        DummyVecEnv([make]), n_eval_episodes=3, eval_freq=32, log_path=str(tmp_path), verbose=0
-    )
+    callback = EvalCallback(DummyVecEnv([make]), n_eval_episodes=3, eval_freq=32, log_path=str(tmp_path), verbose=0)
     model.learn(64, callback=callback)
     successes = np.load(tmp_path / "evaluations.npz")["successes"]
     assert successes.shape == (2, 3) and set(np.unique(successes)) <= {0.0, 1.0}

@@ -22,8 +22,8 @@ from pfrl_gym.envs.aloha import (  # noqa: E402
     ALOHA_INSERTION_ID,
     ALOHA_TRANSFER_CUBE_ID,
     register_aloha_envs,
+    tasks,
 )
-from pfrl_gym.envs.aloha import tasks  # noqa: E402
 from pfrl_gym.envs.aloha.experts import InsertionExpert, TransferCubeExpert  # noqa: E402
 
 register_aloha_envs()
@@ -45,6 +45,7 @@ def run_expert(env: gym.Env, seed: int, noise: float = 0.0) -> tuple[list[int], 
             return stages, info, terminated, len(stages)
 
 
+@pytest.mark.filterwarnings("ignore:.*observation space m.* value is .*infinity")  # velocities are unbounded
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_check_env_and_spaces(env_id):
     env = gym.make(env_id)
@@ -61,7 +62,7 @@ def test_check_env_and_spaces(env_id):
     # The named slices tile the observation exactly, in order.
     bounds = sorted((part.start, part.stop) for part in base.obs_slices.values())
     assert bounds[0][0] == 0 and bounds[-1][1] == obs.shape[0]
-    assert all(stop == start for (_, stop), (start, _) in zip(bounds, bounds[1:]))
+    assert all(stop == start for (_, stop), (start, _) in zip(bounds[:-1], bounds[1:], strict=True))
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -138,9 +139,11 @@ def test_actions_move_the_ee_targets_and_grippers():
     action[13] = -1.0  # right gripper closed
     for _ in range(10):
         new_obs, *_ = env.step(action)
-    np.testing.assert_allclose(new_obs[s["left_ee_pos"]][0] - obs[s["left_ee_pos"]][0], 10 * env.translation_scale, atol=1e-6)
+    np.testing.assert_allclose(
+        new_obs[s["left_ee_pos"]][0] - obs[s["left_ee_pos"]][0], 10 * env.translation_scale, atol=1e-6
+    )
     np.testing.assert_allclose(new_obs[s["right_ee_pos"]], obs[s["right_ee_pos"]], atol=1e-6)
-    assert new_obs[s["left_qpos"]][6] > 0.8 and new_obs[s["right_qpos"]][6] < 0.1
+    assert obs[s["left_qpos"]][6] < 0.1 and new_obs[s["left_qpos"]][6] > 0.6 and new_obs[s["right_qpos"]][6] < 0.1
     # The arm follows its target through the weld (the EE target sits between the fingers).
     np.testing.assert_allclose(env.data.mocap_pos[env._mocap_id[0]], new_obs[s["left_ee_pos"]], atol=1e-6)
     rotation = np.zeros(14, dtype=np.float32)
@@ -193,6 +196,8 @@ def test_registration_imports_neither_mujoco_models_nor_gym_aloha():
     assert result.stdout.strip() == "False"
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # a failed Renderer's __del__
+@pytest.mark.filterwarnings("ignore::UserWarning")  # GLFW's "no DISPLAY" warnings
 def test_render_rgb_array():
     env = tasks.AlohaTransferCubeEnv(render_mode="rgb_array", width=64, height=48)
     env.reset(seed=0)

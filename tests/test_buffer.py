@@ -78,3 +78,19 @@ def test_state_dict_round_trip():
 def test_bad_input_raises(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def test_action_chunks_are_padded_with_the_last_action():
+    buffer = TrajectoryBuffer(feature_dim=3, capacity=100, chunk_size=3, action_dim=1)
+    trajectory = _trajectory(5, 0.0)
+    trajectory.actions = np.arange(5, dtype=np.float32)[:, None]  # a_t = t
+    buffer.add(trajectory)
+    batch = buffer.sample(256, np.random.default_rng(0))
+    chunks = buffer.action_chunks(batch)
+    t = buffer.observations[batch.t, 0].astype(int)
+    expected = np.minimum(t[:, None] + np.arange(3), 4)
+    np.testing.assert_array_equal(chunks, expected)
+    restored = TrajectoryBuffer.from_state_dict(buffer.state_dict())
+    np.testing.assert_array_equal(restored.action_chunks(batch), chunks)
+    with pytest.raises(ValueError, match="stores actions of dimension 1"):
+        buffer.add(_trajectory(3, 0.0))

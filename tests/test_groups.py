@@ -28,7 +28,8 @@ class CountdownEnv(gym.Env):
     instruction = "count down"
     task_name = "countdown"
 
-    def __init__(self):
+    def __init__(self, success_key: str = "is_success"):
+        self.success_key = success_key
         self.observation_space = spaces.Box(-np.inf, np.inf, (2,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.step_calls = 0
@@ -45,7 +46,7 @@ class CountdownEnv(gym.Env):
         self._left -= 1
         done = self._left == 0
         success = bool(done and action[0] > 0)
-        return np.array([self._left, self._seed], np.float32), 1.0, done, False, {"is_success": success}
+        return np.array([self._left, self._seed], np.float32), 1.0, done, False, {self.success_key: success}
 
 
 class UnseededPointReachEnv(PointReachEnv):
@@ -126,9 +127,7 @@ def test_seeds_count_per_env_id_in_multi_task_runs():
 
 def test_env_that_ignores_the_seed_raises_a_clear_error():
     venv = make_group_vec_env(UNSEEDED, n_groups=2, group_size=3)
-    with pytest.raises(
-        ValueError, match=rf"group 0 \({UNSEEDED}\).*cannot reset reproducibly.*reset\(seed=\.\.\.\)"
-    ):
+    with pytest.raises(ValueError, match=rf"group 0 \({UNSEEDED}\).*cannot reset reproducibly.*reset\(seed=\.\.\.\)"):
         venv.reset(0)
 
 
@@ -180,9 +179,7 @@ def test_collect_episodes_one_masked_episode_per_env(chunk_size):
         n_env_steps = int(lengths[j // 2])
         n_chunks = -(-n_env_steps // chunk_size)
         assert episode.env_index == j and episode.group == j // 2 and episode.seed == 1 + j // 2
-        assert (
-            episode.env_steps == n_env_steps == venv.envs[j].unwrapped.step_calls
-        )  # never stepped after the end
+        assert episode.env_steps == n_env_steps == venv.envs[j].unwrapped.step_calls  # never stepped after the end
         assert episode.episode_return == n_env_steps
         assert episode.num_steps == n_chunks
         assert episode.observations.shape == (n_chunks + 1, venv.flat_dim)
@@ -215,11 +212,7 @@ def test_collect_episodes_without_terminal_features_or_features():
     episodes, _ = venv.collect_episodes(no_features, 0)
     assert episodes[0].features is None
     trajectory = episodes[0].to_trajectory()
-    assert (
-        trajectory.task == "countdown"
-        and trajectory.num_steps == 2
-        and trajectory.info["source"] == "rollout"
-    )
+    assert trajectory.task == "countdown" and trajectory.num_steps == 2 and trajectory.info["source"] == "rollout"
 
 
 def test_policy_output_is_checked():
@@ -247,6 +240,17 @@ def test_success_stats_and_all_fail_groups():
     assert stats.uniform_groups == pytest.approx(0.75)
     assert stats.as_dict()["rollout/all_fail_groups"] == pytest.approx(0.5)
     assert RolloutStats(np.ones((2, 2), bool), np.ones((2, 2))).all_fail_groups == 0.0
+
+
+def test_success_is_read_from_a_custom_info_key():
+    def positive(obs):
+        return np.ones((len(obs), 1)), np.zeros(len(obs)), None
+
+    kwargs = {"env_kwargs": {"success_key": "solved"}, "instruction": False}
+    venv = make_group_vec_env(COUNTDOWN, n_groups=2, group_size=2, success_key="solved", **kwargs)
+    assert venv.collect_episodes(positive, 0)[1].success_rate == 1.0
+    with pytest.raises(ValueError, match="no success signal"):
+        make_group_vec_env(COUNTDOWN, n_groups=1, group_size=2, **kwargs).collect_episodes(positive, 0)
 
 
 def test_multi_task_groups_get_their_own_instruction():

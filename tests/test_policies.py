@@ -30,9 +30,7 @@ def make_env() -> gym.Env:
     return InstructionWrapper(ActionChunkWrapper(gym.make(ENV_ID), chunk_size=CHUNK))
 
 
-def make_policy(
-    trunk: str = "mlp", head: str = "gaussian", env: gym.Env | None = None, **kwargs
-) -> ChunkedPolicy:
+def make_policy(trunk: str = "mlp", head: str = "gaussian", env: gym.Env | None = None, **kwargs) -> ChunkedPolicy:
     env = env or make_env()
     th.manual_seed(0)
     return ChunkedPolicy(env.observation_space, env.action_space, action_head=head, **SMALL[trunk], **kwargs)
@@ -40,9 +38,7 @@ def make_policy(
 
 @pytest.fixture(scope="module")
 def demos():
-    observations, actions, success_rate = collect_expert_chunks(
-        ENV_ID, n_episodes=30, chunk_size=CHUNK, noise=0.1
-    )
+    observations, actions, success_rate = collect_expert_chunks(ENV_ID, n_episodes=30, chunk_size=CHUNK, noise=0.1)
     assert success_rate > 0.9
     return observations, actions
 
@@ -168,9 +164,7 @@ def test_task_index_observations(trunk):
     features = policy.features({"state": state, "task": task})
     flat = flatten_observations(space, {"state": state, "task": task})
     th.testing.assert_close(policy.flat_encoder(th.as_tensor(flat)), features)
-    th.testing.assert_close(
-        policy.features({"state": state, "task": task[:, None].astype(np.float32)}), features
-    )
+    th.testing.assert_close(policy.features({"state": state, "task": task[:, None].astype(np.float32)}), features)
     swapped = policy.features({"state": state, "task": (task + 1) % 3})
     assert not th.allclose(swapped, features)
 
@@ -214,9 +208,7 @@ def test_predict_and_evaluate_policy_on_chunked_instruction_env(head):
     observation, _ = env.reset(seed=0)
     action, _ = policy.predict(observation, deterministic=True)
     assert action.shape == (2 * CHUNK,) and env.action_space.contains(action)
-    rewards, lengths = evaluate_policy(
-        policy, env, n_eval_episodes=2, return_episode_rewards=True, warn=False
-    )
+    rewards, lengths = evaluate_policy(policy, env, n_eval_episodes=2, return_episode_rewards=True, warn=False)
     assert len(rewards) == 2 and all(0 < length <= 50 for length in lengths)
 
 
@@ -232,9 +224,7 @@ def test_save_load_gives_identical_outputs(tmp_path, demos, trunk, head):
     assert (loaded.trunk_type, loaded.action_head_type) == (trunk, head)
     observations, actions = batch(demos)
     th.testing.assert_close(loaded.log_prob(observations, actions), policy.log_prob(observations, actions))
-    th.testing.assert_close(
-        loaded(observations, deterministic=True)[0], policy(observations, deterministic=True)[0]
-    )
+    th.testing.assert_close(loaded(observations, deterministic=True)[0], policy(observations, deterministic=True)[0])
     th.testing.assert_close(loaded.features(observations), policy.features(observations))
 
 
@@ -273,9 +263,7 @@ def test_behaviour_cloning_fits_expert_chunks(demos, trunk, head):
     generator = th.Generator().manual_seed(0)
     for _ in range(200):
         index = th.randint(len(actions), (64,), generator=generator)
-        loss = policy.imitation_loss(
-            {key: value[index] for key, value in observations.items()}, actions[index]
-        )
+        loss = policy.imitation_loss({key: value[index] for key, value in observations.items()}, actions[index])
         policy.optimizer.zero_grad()
         loss.mean().backward()
         policy.optimizer.step()

@@ -212,3 +212,28 @@ def test_progress_package_imports_neither_gymnasium_nor_sb3():
 def test_trajectory_helper_types():
     trajectory = Trajectory(np.zeros((3, 2)), success=1, task="x")
     assert trajectory.observations.dtype == np.float32 and trajectory.success is True
+
+
+def test_batch_advantages_match_trajectory_advantages(trained_field):
+    batch = trained_field.sample(512)
+    got = trained_field.batch_advantages(batch).numpy()
+    for trajectory_index in np.unique(batch.g)[:10]:
+        samples = np.flatnonzero(batch.g == trajectory_index)
+        obs, success, task = next(
+            (o, ok, k)
+            for (o, ok, k), (start, rows, _, _) in zip(
+                trained_field.buffer.trajectories(), trained_field.buffer._slots, strict=True
+            )
+            if start + rows - 1 == trajectory_index
+        )
+        expected = trained_field.advantage(obs, task, success)
+        start = trajectory_index - (len(obs) - 1)
+        np.testing.assert_allclose(got[samples], expected[batch.t[samples] - start], atol=1e-4)
+
+
+def test_stride_scores_one_row_per_chunk(trained_field, point_reach_demos):
+    obs = point_reach_demos[0].observations
+    decisions = obs[::2] if (len(obs) - 1) % 2 == 0 else np.concatenate([obs[::2], obs[-1:]])
+    stride_one = trained_field.advantage(decisions, "point-reach", True, stride=1)
+    values = trained_field.trajectory_values([Trajectory(decisions, True, "point-reach")])[0]
+    np.testing.assert_allclose(stride_one, -1.0 + values[1:] - values[:-1], atol=1e-6)

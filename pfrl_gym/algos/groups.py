@@ -35,8 +35,9 @@ import numpy as np
 from gymnasium import spaces
 
 from pfrl_gym.data.trajectory import Trajectory
-from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper, step_succeeded
+from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 from pfrl_gym.wrappers.instruction import InstructionWrapper, flat_observation_dim, flatten_observations
+from pfrl_gym.wrappers.success import read_success
 
 __all__ = [
     "GroupEpisode",
@@ -155,8 +156,9 @@ class GroupRolloutEnv:
     """``n_groups`` groups of ``group_size`` envs, one full masked episode per env and iteration.
 
     Every member env must share one observation space and one ``Box`` action space,
-    honour ``reset(seed=...)`` reproducibly, and have a time limit
-    (``env.spec.max_episode_steps``), so that every episode ends.
+    honour ``reset(seed=...)`` reproducibly, report success in its step info
+    (``is_success``, else Meta-World's ``success``: the GRPO reward), and have a time
+    limit (``env.spec.max_episode_steps``), so that every episode ends.
 
     :param envs: ``n_groups * group_size`` envs, group-major (made by :func:`make_group_vec_env`
         for the usual instruction + action-chunk stack).
@@ -166,14 +168,11 @@ class GroupRolloutEnv:
         ``None`` reads each group's ``env.spec.id``.
     """
 
-    def __init__(
-        self, envs: Sequence[gym.Env], group_size: int, seed: int = 0, env_ids: Sequence[str] | None = None
-    ):
+    def __init__(self, envs: Sequence[gym.Env], group_size: int, seed: int = 0, env_ids: Sequence[str] | None = None):
         _check_positive_int(group_size, "group_size")
         if len(envs) == 0 or len(envs) % group_size != 0:
             raise ValueError(
-                f"got {len(envs)} envs for group_size={group_size}; "
-                "pass n_groups * group_size envs, group-major"
+                f"got {len(envs)} envs for group_size={group_size}; pass n_groups * group_size envs, group-major"
             )
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be a non-negative int, got {seed!r}")
@@ -188,9 +187,7 @@ class GroupRolloutEnv:
         self._check_spaces()
         self.group_ids = np.repeat(np.arange(self.n_groups), self.group_size)
         self.horizons = np.array([self._horizon(j) for j in range(self.num_envs)])
-        self.task_names = [
-            _task_name(env, self.env_ids[k]) for env, k in zip(self.envs, self.group_ids, strict=True)
-        ]
+        self.task_names = [_task_name(env, self.env_ids[k]) for env, k in zip(self.envs, self.group_ids, strict=True)]
         self._seed_counts, self._seed_ranks = _seed_counters(self.env_ids)
         self.flat_dim = flat_observation_dim(self.observation_space)
         self.action_dim = int(np.prod(self.action_space.shape))
@@ -279,9 +276,7 @@ class GroupRolloutEnv:
                     "benchmark_seed)."
                 )
 
-    def step(
-        self, actions: np.ndarray
-    ) -> tuple[ObservationBatch, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+    def step(self, actions: np.ndarray) -> tuple[ObservationBatch, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         """Step the active envs with their rows of ``actions``, ``(num_envs, D)`` (other rows are ignored).
 
         Finished envs are masked: not stepped, their last observation repeated, reward 0,
@@ -324,7 +319,7 @@ class GroupRolloutEnv:
             ended.append(terminated or truncated)
         self.returns[index] += rewards
         self.env_steps[index] += [info.get("chunk_steps", 1) for info in infos]
-        self.successes[index] |= [bool(step_succeeded(info)) for info in infos]
+        self.successes[index] |= [read_success(info) for info in infos]
         self.active[index[np.asarray(ended, dtype=bool)]] = False
         return rewards, infos
 
@@ -417,14 +412,10 @@ class GroupRolloutEnv:
                 f"it must return ({n}, {self.action_dim}) (one action chunk per observation)"
             )
         if log_probs.size != n:
-            raise ValueError(
-                f"policy_fn returned log_probs of shape {log_probs.shape}; it must return ({n},)"
-            )
+            raise ValueError(f"policy_fn returned log_probs of shape {log_probs.shape}; it must return ({n},)")
         features = None if output[2] is None else np.asarray(output[2], dtype=np.float32)
         if features is not None and (features.ndim != 2 or features.shape[0] != n):
-            raise ValueError(
-                f"policy_fn returned features of shape {features.shape}; it must return ({n}, F)"
-            )
+            raise ValueError(f"policy_fn returned features of shape {features.shape}; it must return ({n}, F)")
         return actions.reshape(n, self.action_dim), log_probs.reshape(n), features
 
     def _episode(
@@ -474,6 +465,7 @@ def make_group_vec_env(
     env_kwargs: dict[str, Any] | None = None,
     instruction: bool | str | Sequence[str] = True,
     max_episode_steps: int | None = None,
+    success_key: str | None = None,
 ) -> GroupRolloutEnv:
     """A :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
 
@@ -493,6 +485,8 @@ def make_group_vec_env(
         list of strings (one per env id): explicit instructions; ``False``: no
         :class:`InstructionWrapper` (plain state observations).
     :param max_episode_steps: override of the registered time limit.
+    :param success_key: info key of the env's success flag (see :class:`ActionChunkWrapper`);
+        ``None`` reads ``is_success``, else Meta-World's ``success``.
     """
     ids = [env_ids] if isinstance(env_ids, str) else list(env_ids)
     if not ids or not all(isinstance(env_id, str) for env_id in ids):
@@ -516,7 +510,7 @@ def make_group_vec_env(
             env = gym.make(ids[task], **make_kwargs)
             if instruction is not False:
                 env = InstructionWrapper(env, instruction=instructions[task])
-            envs.append(ActionChunkWrapper(env, chunk_size))
+            envs.append(ActionChunkWrapper(env, chunk_size, success_key=success_key))
     return GroupRolloutEnv(envs, group_size, seed=seed, env_ids=group_env_ids)
 
 
@@ -535,9 +529,7 @@ def _instructions(instruction: bool | str | Sequence[str], ids: list[str]) -> li
         instruction = [instruction]
     texts = list(instruction)
     if len(texts) != len(ids) or not all(isinstance(text, str) for text in texts):
-        raise ValueError(
-            f"instruction must be True, False, or one string per env id ({len(ids)}), got {instruction!r}"
-        )
+        raise ValueError(f"instruction must be True, False, or one string per env id ({len(ids)}), got {instruction!r}")
     return texts
 
 
@@ -568,8 +560,7 @@ def _check_observation_space(space: spaces.Space) -> None:
     leaves = space.spaces.values() if isinstance(space, spaces.Dict) else [space]
     if not all(isinstance(leaf, spaces.Box) for leaf in leaves):
         raise ValueError(
-            "group envs need a Box observation space or a flat Dict of Boxes (InstructionWrapper's), "
-            f"got {space}"
+            f"group envs need a Box observation space or a flat Dict of Boxes (InstructionWrapper's), got {space}"
         )
 
 

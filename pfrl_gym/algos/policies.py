@@ -28,8 +28,8 @@ from pfrl_gym.algos.trunks import MlpTrunk, Observation, ObservationLayout, Tran
 __all__ = ["ChunkedPolicy", "DEFAULT_ACTION_HEAD", "DEFAULT_LEARNING_RATE"]
 
 # Chosen by measurement (benchmarks/bench_policy_heads.py -> benchmarks/policy_heads.md): on BC from
-# 100 noisy PointReach demos the Gaussian head succeeded 1.00 (both trunks) vs 0.72-0.82 for 256-bin tokens,
-# and trained 1.5-1.7x faster per step.
+# 100 noisy PointReach demos the Gaussian head succeeded 1.00 (both trunks, deterministic and sampled) vs
+# 0.72-0.82 deterministic for 256-bin tokens, and was no slower per gradient step.
 DEFAULT_ACTION_HEAD = "gaussian"
 DEFAULT_LEARNING_RATE = 3e-4
 TRUNKS = ("transformer", "mlp")
@@ -103,9 +103,7 @@ class ChunkedPolicy(BasePolicy):
         self.action_dim = int(np.prod(action_space.shape))
 
         if trunk == "transformer":
-            self.trunk = TransformerTrunk(
-                self.layout, self.d_model, self.n_layers, self.n_heads, self.state_token_dim
-            )
+            self.trunk = TransformerTrunk(self.layout, self.d_model, self.n_layers, self.n_heads, self.state_token_dim)
         else:
             self.trunk = MlpTrunk(self.layout, self.d_model, self.mlp_hidden)
         self.features_dim = self.trunk.features_dim
@@ -164,12 +162,8 @@ class ChunkedPolicy(BasePolicy):
 
     def _as_actions(self, actions: th.Tensor | np.ndarray) -> th.Tensor:
         actions = th.as_tensor(actions, device=self.device).float()
-        if actions.numel() % self.action_dim != 0 or (
-            actions.ndim > 1 and actions[0].numel() != self.action_dim
-        ):
-            raise ValueError(
-                f"actions must have {self.action_dim} values per chunk, got shape {tuple(actions.shape)}"
-            )
+        if actions.numel() % self.action_dim != 0 or (actions.ndim > 1 and actions[0].numel() != self.action_dim):
+            raise ValueError(f"actions must have {self.action_dim} values per chunk, got shape {tuple(actions.shape)}")
         return actions.reshape(-1, self.action_dim)
 
     def forward(

@@ -168,9 +168,7 @@ class TransformerTrunk(nn.Module):
     ``h`` is the final-LayerNormed hidden state of the learned readout token.
     """
 
-    def __init__(
-        self, layout: ObservationLayout, d_model: int, n_layers: int, n_heads: int, state_token_dim: int
-    ):
+    def __init__(self, layout: ObservationLayout, d_model: int, n_layers: int, n_heads: int, state_token_dim: int):
         super().__init__()
         if d_model % n_heads != 0:
             raise ValueError(f"d_model ({d_model}) must be divisible by n_heads ({n_heads})")

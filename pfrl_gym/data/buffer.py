@@ -58,13 +58,13 @@ class TrajectoryBuffer:
     :param feature_dim: ``D``, the length of every stored observation vector.
     :param capacity: maximum number of stored observation vectors (steps, terminals included).
     :param chunk_size: ``H``: stored steps per action chunk.
+    :param action_dim: also store each step's action (``4 * A`` more bytes per step), for
+        algorithms that imitate from this buffer (:meth:`action_chunks`); 0 stores none.
     """
 
-    def __init__(self, feature_dim: int, capacity: int = 1_000_000, chunk_size: int = 1):
+    def __init__(self, feature_dim: int, capacity: int = 1_000_000, chunk_size: int = 1, action_dim: int = 0):
         if chunk_size <= 0:
-            raise ValueError(
-                f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}"
-            )
+            raise ValueError(f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}")
         if feature_dim <= 0:
             raise ValueError(f"feature_dim must be positive, got {feature_dim}")
         if capacity < 2:
@@ -73,6 +73,8 @@ class TrajectoryBuffer:
         self.capacity = int(capacity)
         self.chunk_size = int(chunk_size)
         self.observations = np.zeros((self.capacity, self.feature_dim), dtype=np.float32)
+        self.action_dim = int(action_dim)
+        self.actions = np.zeros((self.capacity if action_dim else 0, self.action_dim), dtype=np.float32)
         self.tasks: list[TaskKey] = []  # task index -> task key
         self._task_index: dict[TaskKey, int] = {}
         # FIFO of stored trajectories: (start row, number of rows, success, task index)
@@ -112,14 +114,20 @@ class TrajectoryBuffer:
             )
         check_finite(observations, "trajectory observations")
         rows = len(observations)
-        if rows > self.capacity:
+        if self.action_dim and (trajectory.actions is None or trajectory.actions.shape[1:] != (self.action_dim,)):
+            got = None if trajectory.actions is None else trajectory.actions.shape
             raise ValueError(
-                f"a trajectory of {rows} steps does not fit a buffer of capacity {self.capacity}"
+                f"this buffer stores actions of dimension {self.action_dim}; the trajectory has actions {got}"
             )
+        if rows > self.capacity:
+            raise ValueError(f"a trajectory of {rows} steps does not fit a buffer of capacity {self.capacity}")
         start = self._write if self._write + rows <= self.capacity else 0
         while self._slots and self._overlaps(self._slots[0], start, rows):
             self._slots.popleft()
         self.observations[start : start + rows] = observations
+        if self.action_dim:
+            check_finite(trajectory.actions, "trajectory actions")
+            self.actions[start : start + rows - 1] = trajectory.actions
         self._slots.append((start, rows, trajectory.success, self.task_index(trajectory.task)))
         self._write = start + rows
         self._index_cache = None
@@ -177,6 +185,14 @@ class TrajectoryBuffer:
             task=task[which],
         )
 
+    def action_chunks(self, batch: TupleBatch) -> np.ndarray:
+        """``a_{t:t+H-1}`` of each sample, ``(B, H * A)``; a chunk running past the episode's
+        last action repeats it (those steps are never executed: the chunked env stops)."""
+        if not self.action_dim:
+            raise ValueError("this buffer stores no actions: create it with action_dim > 0")
+        rows = np.minimum(batch.t[:, None] + np.arange(self.chunk_size), batch.g[:, None] - 1)
+        return self.actions[rows].reshape(len(rows), self.chunk_size * self.action_dim)
+
     # ------------------------------------------------------------- persistence
     def state_dict(self) -> dict:
         """Compact state (only the stored rows), loadable with ``torch.load(weights_only=True)`` once tensorised."""
@@ -185,8 +201,12 @@ class TrajectoryBuffer:
             "feature_dim": self.feature_dim,
             "capacity": self.capacity,
             "chunk_size": self.chunk_size,
+            "action_dim": self.action_dim,
             "tasks": list(self.tasks),
             "observations": np.concatenate(rows) if rows else np.zeros((0, self.feature_dim), np.float32),
+            "actions": np.concatenate([self.actions[s : s + n - 1] for s, n, _, _ in self._slots])
+            if self.action_dim and self._slots
+            else np.zeros((0, self.action_dim), np.float32),
             "lengths": np.array([n for _, n, _, _ in self._slots], dtype=np.int64),
             "success": np.array([ok for _, _, ok, _ in self._slots], dtype=bool),
             "task": np.array([k for _, _, _, k in self._slots], dtype=np.int64),
@@ -195,14 +215,20 @@ class TrajectoryBuffer:
 
     @classmethod
     def from_state_dict(cls, state: dict) -> TrajectoryBuffer:
-        buffer = cls(int(state["feature_dim"]), int(state["capacity"]), int(state["chunk_size"]))
+        action_dim = int(state.get("action_dim", 0))
+        buffer = cls(int(state["feature_dim"]), int(state["capacity"]), int(state["chunk_size"]), action_dim)
         for task in state["tasks"]:
             buffer.task_index(task)
-        offset = 0
+        offset = action_offset = 0
         observations = np.asarray(state["observations"], dtype=np.float32)
+        actions = np.asarray(state.get("actions", np.zeros((0, 0))), dtype=np.float32)
         for rows, ok, k in zip(state["lengths"], state["success"], state["task"], strict=True):
             rows = int(rows)
-            buffer.add(Trajectory(observations[offset : offset + rows], bool(ok), buffer.tasks[int(k)]))
+            trajectory_actions = actions[action_offset : action_offset + rows - 1] if action_dim else None
+            buffer.add(
+                Trajectory(observations[offset : offset + rows], bool(ok), buffer.tasks[int(k)], trajectory_actions)
+            )
             offset += rows
+            action_offset += rows - 1
         buffer.num_added = int(state["num_added"])
         return buffer

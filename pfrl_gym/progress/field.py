@@ -88,6 +88,7 @@ class ProgressFieldConfig:
     head: str = "field"
     capacity: int = 1_000_000
     observation_dim: int | None = None
+    action_dim: int = 0
     seed: int = 0
 
 
@@ -113,6 +114,7 @@ class ProgressField:
         ``"readout"`` (MLP readout on the projection).
     :param capacity: buffer size in stored steps.
     :param observation_dim: size of stored observation vectors; taken from the first trajectory if ``None``.
+    :param action_dim: store actions of this size with every step (0: none), for imitation from the buffer.
     :param device: torch device of the head.
     :param seed: seeds the head initialisation, the prototypes and tuple sampling.
     """
@@ -135,13 +137,12 @@ class ProgressField:
         head: str = "field",
         capacity: int = 1_000_000,
         observation_dim: int | None = None,
+        action_dim: int = 0,
         device: torch.device | str = "cpu",
         seed: int = 0,
     ):
         if chunk_size <= 0:
-            raise ValueError(
-                f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}"
-            )
+            raise ValueError(f"chunk_size must be a positive number of stored steps per chunk, got {chunk_size}")
         if feature_dim <= 0:
             raise ValueError(f"feature_dim must be positive, got {feature_dim}")
         if head not in HEADS:
@@ -166,18 +167,17 @@ class ProgressField:
             head=head,
             capacity=capacity,
             observation_dim=observation_dim,
+            action_dim=action_dim,
             seed=seed,
         )
         self.device = torch.device(device)
         self.head = _build_head(self.config).to(self.device)
         self.target_head = copy.deepcopy(self.head).requires_grad_(False)
         self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay)
-        self.prototypes = GoalPrototypes(
-            self.head_embed_dim, prototype_momentum, seed=seed, device=self.device
-        )
+        self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, seed=seed, device=self.device)
         self.buffer: TrajectoryBuffer | None = None
         if observation_dim is not None:
-            self.buffer = TrajectoryBuffer(observation_dim, capacity, chunk_size)
+            self.buffer = TrajectoryBuffer(observation_dim, capacity, chunk_size, action_dim)
         self.rng = np.random.default_rng(seed)
         self.num_updates = 0
 
@@ -207,9 +207,7 @@ class ProgressField:
     def add(self, trajectory: Trajectory) -> None:
         """Store a trajectory for training (its terminal is its goal ``o_g``)."""
         if self.buffer is None:
-            self.buffer = TrajectoryBuffer(
-                trajectory.feature_dim, self.config.capacity, self.config.chunk_size
-            )
+            self.buffer = TrajectoryBuffer(trajectory.feature_dim, self.config.capacity, self.config.chunk_size)
             self.config.observation_dim = trajectory.feature_dim
         self.buffer.add(trajectory)
 
@@ -244,16 +242,22 @@ class ProgressField:
         return features.detach()
 
     # ---------------------------------------------------------------- training
-    def update(self, batch_size: int = 256, encoder: Encoder | None = None) -> dict[str, float]:
+    def sample(self, batch_size: int = 256) -> TupleBatch:
+        """Draw training tuples ``(t, t+, u, g)`` from the buffer (see :class:`~pfrl_gym.data.TupleBatch`)."""
+        if self.buffer is None or len(self.buffer) == 0:
+            raise ValueError("the progress field's buffer is empty: call add_trajectory before update() or sample()")
+        return self.buffer.sample(batch_size, self.rng)
+
+    def update(
+        self, batch_size: int = 256, encoder: Encoder | None = None, batch: TupleBatch | None = None
+    ) -> dict[str, float]:
         """One AdamW step on ``L_PF`` (eq. pf_loss), then the target soft update and prototype EMA.
 
+        :param batch: tuples to train on (from :meth:`sample`); drawn here when ``None``.
         :return: the loss terms and value statistics as floats.
         """
-        if self.buffer is None or len(self.buffer) == 0:
-            raise ValueError(
-                "update() needs data, but the progress field's buffer is empty: call add_trajectory first"
-            )
-        batch = self.buffer.sample(batch_size, self.rng)
+        batch = self.sample(batch_size) if batch is None else batch
+        batch_size = len(batch.t)
         # many samples share a terminal: embed each distinct goal once
         goal_rows, first, goal_of_sample = np.unique(batch.g, return_index=True, return_inverse=True)
         rows = np.concatenate([batch.t, batch.t_next, batch.u, goal_rows])
@@ -303,9 +307,7 @@ class ProgressField:
         if "step" in cfg.losses:
             terms["step_loss"] = step_calibration_loss(value_g, d_g)
         if "con" in cfg.losses:
-            terms["con_loss"] = goal_contrastive_loss(
-                z_goals, goals.success, goals.task, cfg.contrastive_temperature
-            )
+            terms["con_loss"] = goal_contrastive_loss(z_goals, goals.success, goals.task, cfg.contrastive_temperature)
         if "sub" in cfg.losses and batch.has_subgoal.any():
             has_u = torch.as_tensor(batch.has_subgoal, device=device)
             value_u = self.head.score(z_t, z_u)
@@ -357,17 +359,28 @@ class ProgressField:
 
     def prototype_ready(self, task: TaskKey) -> bool:
         """Whether ``task`` has a goal prototype (at least one successful terminal seen in an update)."""
-        return (
-            self.buffer is not None
-            and task in self.buffer.tasks
-            and self.prototypes.ready(self.task_index(task))
-        )
+        return self.buffer is not None and task in self.buffer.tasks and self.prototypes.ready(self.task_index(task))
+
+    def _advantage_goals(
+        self, terminal_embeddings: torch.Tensor, task: Sequence[int], success: Sequence[bool]
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Goal embedding of each trajectory for eq. progress_advantage, and whether it has one.
+
+        Successes use their own terminal; failures their task's prototype (none yet: not valid).
+        """
+        goals = terminal_embeddings.clone()
+        valid = torch.ones(len(goals), dtype=torch.bool, device=self.device)
+        for i, (k, ok) in enumerate(zip(task, success, strict=True)):
+            if not ok:
+                prototype = self.prototypes.get(int(k))
+                valid[i] = prototype is not None
+                if prototype is not None:
+                    goals[i] = prototype
+        return goals, valid
 
     @torch.no_grad()
     def trajectory_values(
-        self,
-        trajectories: Sequence[Trajectory],
-        encoder: Encoder | None = None,
+        self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None
     ) -> list[np.ndarray | None]:
         """``V_bar(o_t, o_g)`` for ``t = 0 .. T`` of each trajectory (target head), in one forward.
 
@@ -377,22 +390,18 @@ class ProgressField:
         """
         if not trajectories:
             return []
+        lengths = [len(tr.observations) for tr in trajectories]
         features = self._features(np.concatenate([tr.observations for tr in trajectories]), encoder)
-        embeddings = self.target_head.embed(features)
+        per_trajectory = self.target_head.embed(features).split(lengths)
+        tasks = [self.task_index(tr.task) if self.buffer is not None else -1 for tr in trajectories]
+        goals, valid = self._advantage_goals(
+            torch.stack([z[-1] for z in per_trajectory]), tasks, [tr.success for tr in trajectories]
+        )
         values: list[np.ndarray | None] = []
-        offset = 0
-        for trajectory in trajectories:
-            z = embeddings[offset : offset + len(trajectory.observations)]
-            offset += len(trajectory.observations)
-            if trajectory.success:
-                goal = z[-1]
-            else:
-                goal = (
-                    self.prototypes.get(self.task_index(trajectory.task)) if self.buffer is not None else None
-                )
-                if goal is None:
-                    values.append(None)
-                    continue
+        for trajectory, z, goal, ok in zip(trajectories, per_trajectory, goals, valid.tolist(), strict=True):
+            if not ok:
+                values.append(None)
+                continue
             trajectory_value = self.target_head.score(z, goal)
             if trajectory.success:
                 trajectory_value[-1] = 0.0  # V_bar(o_g, o_g) = 0 by definition, whatever the head
@@ -400,25 +409,26 @@ class ProgressField:
         return values
 
     def advantages(
-        self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None
+        self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None, stride: int | None = None
     ) -> list[np.ndarray]:
         """``A_prog_t = -1 + V_bar(o_{t+}, o_g) - V_bar(o_t, o_g)`` for every ``t = 0 .. T-1`` (eq. progress_advantage).
 
-        Each stored step is a possible chunk start, with ``t+ = min(t + H, T)``; with
-        ``chunk_size=1`` (one stored step per executed chunk) this is one value per chunk.
+        :param stride: rows of the given sequences per chunk, so ``t+ = min(t + stride, T)``.
+            The default, ``chunk_size``, treats every stored step as a possible chunk start;
+            ``stride=1`` scores sequences that hold one row per executed chunk (e.g. the
+            policy features cached at each decision step of a rollout).
+
         Goals as in :meth:`trajectory_values`; a failure without a task prototype gets zeros.
         """
+        stride = self.chunk_size if stride is None else int(stride)
         results = []
-        for trajectory, values in zip(
-            trajectories, self.trajectory_values(trajectories, encoder), strict=True
-        ):
+        for trajectory, values in zip(trajectories, self.trajectory_values(trajectories, encoder), strict=True):
             steps = trajectory.num_steps
             if values is None:
                 results.append(np.zeros(steps, dtype=np.float32))
                 continue
             t = np.arange(steps)
-            t_next = np.minimum(t + self.chunk_size, steps)
-            results.append((-1.0 + values[t_next] - values[t]).astype(np.float32))
+            results.append((-1.0 + values[np.minimum(t + stride, steps)] - values[t]).astype(np.float32))
         return results
 
     def advantage(
@@ -427,9 +437,31 @@ class ProgressField:
         task: TaskKey = 0,
         success: bool = True,
         encoder: Encoder | None = None,
+        stride: int | None = None,
     ) -> np.ndarray:
         """The progress advantage of one trajectory: ``(T,)``, see :meth:`advantages`."""
-        return self.advantages([Trajectory(observations, success=success, task=task)], encoder)[0]
+        return self.advantages([Trajectory(observations, success=success, task=task)], encoder, stride)[0]
+
+    @torch.no_grad()
+    def batch_advantages(self, batch: TupleBatch, encoder: Encoder | None = None) -> torch.Tensor:
+        """``A_prog`` of the ``(t, t+, g)`` transitions of a sampled batch, on the field's device.
+
+        Same goals as :meth:`advantages` (own terminal for successes, prototype for
+        failures, 0 where a failure's task has no prototype yet).
+        """
+        goal_rows, first, goal_of_sample = np.unique(batch.g, return_index=True, return_inverse=True)
+        rows = np.concatenate([batch.t, batch.t_next, goal_rows])
+        z_t, z_next, z_goals = self.target_head.embed(self._features(self.buffer.observations[rows], encoder)).split(
+            [len(batch.t), len(batch.t), len(goal_rows)]
+        )
+        goals, valid = self._advantage_goals(z_goals, batch.task[first].tolist(), batch.success[first].tolist())
+        goal_of_sample = torch.as_tensor(goal_of_sample, device=self.device)
+        goal = goals[goal_of_sample]
+        value_next = self.target_head.score(z_next, goal)
+        reached = torch.as_tensor(batch.next_is_goal & batch.success, device=self.device)
+        value_next = torch.where(reached, torch.zeros_like(value_next), value_next)
+        advantage = -1.0 + value_next - self.target_head.score(z_t, goal)
+        return torch.where(valid[goal_of_sample], advantage, torch.zeros_like(advantage))
 
     # ------------------------------------------------------------- persistence
     def to(self, device: torch.device | str) -> ProgressField:
@@ -485,9 +517,7 @@ class ProgressField:
             buffer_state = {k: v.numpy() if torch.is_tensor(v) else v for k, v in state["buffer"].items()}
             field.buffer = TrajectoryBuffer.from_state_dict(buffer_state)
         elif state["tasks"]:
-            field.buffer = TrajectoryBuffer(
-                config["observation_dim"], config["capacity"], config["chunk_size"]
-            )
+            field.buffer = TrajectoryBuffer(config["observation_dim"], config["capacity"], config["chunk_size"])
             for task in state["tasks"]:
                 field.buffer.task_index(task)
         field.rng = _rng_from_strings(state["rng"])
@@ -503,9 +533,7 @@ class ProgressField:
         try:
             state = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as error:  # torch raises several types for truncated or foreign files
-            raise ValueError(
-                f"{path} is not a readable progress-field checkpoint ({error}); re-save it"
-            ) from error
+            raise ValueError(f"{path} is not a readable progress-field checkpoint ({error}); re-save it") from error
         return cls.from_state_dict(state, device=device)
 
 
@@ -515,9 +543,7 @@ def _resolve_losses(losses: Sequence[str] | str | None, supports_contrastive: bo
         return tuple(t for t in LOSS_TERMS if supports_contrastive or t != "con")
     if isinstance(losses, str):
         if losses not in ABLATIONS:
-            raise ValueError(
-                f"unknown loss preset {losses!r}; choose one of {sorted(ABLATIONS)} or a tuple of terms"
-            )
+            raise ValueError(f"unknown loss preset {losses!r}; choose one of {sorted(ABLATIONS)} or a tuple of terms")
         losses = ABLATIONS[losses]
     unknown = [term for term in losses if term not in LOSS_TERMS]
     if unknown:

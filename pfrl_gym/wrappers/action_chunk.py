@@ -12,18 +12,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["ActionChunkWrapper", "step_succeeded"]
+from pfrl_gym.wrappers.success import SUCCESS_KEYS, read_success
 
-
-def step_succeeded(info: dict[str, Any]) -> bool | None:
-    """Success flag of one env step: ``info["is_success"]``, else Meta-World's ``info["success"]``.
-
-    :return: ``None`` when the step reports neither key.
-    """
-    for key in ("is_success", "success"):
-        if key in info:
-            return bool(info[key])
-    return None
+__all__ = ["ActionChunkWrapper"]
 
 
 class ActionChunkWrapper(gym.Wrapper):
@@ -36,15 +27,18 @@ class ActionChunkWrapper(gym.Wrapper):
     step, the summed reward, the last step's ``info`` plus
 
     - ``info["chunk_steps"]``: the number of env steps executed (``1..chunk_size``);
-    - ``info["is_success"]``: ``True`` if any executed step succeeded (read from
-      ``is_success`` or Meta-World's ``success``). The key is left out when no step
-      reported either, so SB3's success-rate logging stays honest.
+    - ``info["is_success"]``: ``True`` if any executed step succeeded (read with
+      :func:`pfrl_gym.wrappers.success.read_success`: ``is_success``, else Meta-World's
+      ``success``). Without ``success_key`` the entry is left out when no step reported
+      a success key, so SB3's success-rate logging stays honest.
 
     :param env: env with a ``Box`` action space.
     :param chunk_size: ``H``, env steps per agent step.
+    :param success_key: info key holding the success flag; ``None`` tries ``SUCCESS_KEYS``.
+        A given key must be in every step's info.
     """
 
-    def __init__(self, env: gym.Env, chunk_size: int):
+    def __init__(self, env: gym.Env, chunk_size: int, success_key: str | None = None):
         super().__init__(env)
         if not isinstance(env.action_space, spaces.Box):
             raise ValueError(
@@ -54,6 +48,7 @@ class ActionChunkWrapper(gym.Wrapper):
         if int(chunk_size) != chunk_size or chunk_size < 1:
             raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
         self.chunk_size = int(chunk_size)
+        self.success_key = success_key
         inner = env.action_space
         self._inner_shape = inner.shape
         self.action_space = spaces.Box(
@@ -83,7 +78,7 @@ class ActionChunkWrapper(gym.Wrapper):
             observation, reward, terminated, truncated, info = self.env.step(env_action)
             steps += 1
             total_reward += float(reward)
-            success = step_succeeded(info)
+            success = self._step_success(info)
             if success is not None:
                 any_success = bool(any_success) or success
             if terminated or truncated:
@@ -93,3 +88,8 @@ class ActionChunkWrapper(gym.Wrapper):
         if any_success is not None:
             info["is_success"] = any_success
         return observation, total_reward, terminated, truncated, info
+
+    def _step_success(self, info: dict[str, Any]) -> bool | None:
+        if self.success_key is None and not any(key in info for key in SUCCESS_KEYS):
+            return None
+        return read_success(info, self.success_key)

@@ -72,9 +72,7 @@ def flatten_observations(space: spaces.Space, observations: Any) -> np.ndarray:
     """
     if isinstance(space, spaces.Dict):
         if not isinstance(observations, dict):
-            raise ValueError(
-                f"observations of a Dict space must be a dict of arrays, got {type(observations)}"
-            )
+            raise ValueError(f"observations of a Dict space must be a dict of arrays, got {type(observations)}")
         parts = [flatten_observations(sub, observations[key]) for key, sub in space.spaces.items()]
         return np.concatenate(parts, axis=1)
     if isinstance(space, spaces.Discrete):
@@ -96,9 +94,7 @@ class InstructionWrapper(gym.ObservationWrapper):
     :param vocab_size: number of word ids, including padding id 0.
     """
 
-    def __init__(
-        self, env: gym.Env, instruction: str | None = None, max_tokens: int = 16, vocab_size: int = 4096
-    ):
+    def __init__(self, env: gym.Env, instruction: str | None = None, max_tokens: int = 16, vocab_size: int = 4096):
         super().__init__(env)
         if not isinstance(env.observation_space, spaces.Box):
             raise ValueError(

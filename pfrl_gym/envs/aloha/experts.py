@@ -16,68 +16,28 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
+from pfrl_gym.envs.aloha.geometry import (
+    quat_from_rotvec,
+    quat_multiply,
+    quat_x,
+    quat_y,
+    rotate,
+    rotation_between,
+    x_axis,
+)
 from pfrl_gym.envs.aloha.tasks import ACTION_DIM_PER_ARM, ARMS
 
-__all__ = ["ArmGoal", "Phase", "BimanualPhaseExpert", "TransferCubeExpert", "InsertionExpert", "quat_y", "quat_x"]
+__all__ = ["ArmGoal", "Phase", "BimanualPhaseExpert", "TransferCubeExpert", "InsertionExpert"]
 
 OPEN, CLOSED = 1.0, -1.0
-
-
-def quat_x(angle: float) -> np.ndarray:
-    """World-frame rotation of ``angle`` radians about x, as a (w, x, y, z) quaternion."""
-    return np.array([np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0])
-
-
-def quat_y(angle: float) -> np.ndarray:
-    """World-frame rotation of ``angle`` radians about y (for the left arm, positive pitches its fingers down)."""
-    return np.array([np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0])
-
-
-def _compose(first: np.ndarray, then: np.ndarray) -> np.ndarray:
-    """The rotation ``first`` followed by the world-frame rotation ``then``."""
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, then, first)
-    return out
 
 
 def _shorten(vector: np.ndarray, limit: float) -> np.ndarray:
     """``vector`` scaled down to norm ``limit`` if it is longer."""
     norm = float(np.linalg.norm(vector))
     return vector if norm <= limit else vector * (limit / norm)
-
-
-def _rotation_between(current: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """World-frame rotation vector taking quaternion ``current`` to ``target`` (the short way round)."""
-    inverse, error, rotvec = np.empty(4), np.empty(4), np.empty(3)
-    mujoco.mju_negQuat(inverse, current / np.linalg.norm(current))
-    mujoco.mju_mulQuat(error, target, inverse)
-    if error[0] < 0:
-        error = -error
-    mujoco.mju_quat2Vel(rotvec, error, 1.0)
-    return rotvec
-
-
-def _quat_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    mujoco.mju_axisAngle2Quat(out, rotvec / angle, angle)
-    return out
-
-
-def _rotate(quat: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    out = np.empty(3)
-    mujoco.mju_rotVecQuat(out, vector, quat / np.linalg.norm(quat))
-    return out
-
-
-def _x_axis(quat: np.ndarray) -> np.ndarray:
-    """The body x axis (the peg's and the socket's long axis) in world coordinates."""
-    return _rotate(quat, np.array([1.0, 0.0, 0.0]))
 
 
 @dataclass(frozen=True)
@@ -121,7 +81,9 @@ class BimanualPhaseExpert:
     def __init__(self, env: gym.Env):
         unwrapped = env.unwrapped
         if not hasattr(unwrapped, "obs_slices"):
-            raise ValueError(f"{type(self).__name__} needs an ALOHA env from pfrl_gym.envs.aloha, got {type(unwrapped).__name__}")
+            raise ValueError(
+                f"{type(self).__name__} needs an ALOHA env from pfrl_gym.envs.aloha, got {type(unwrapped).__name__}"
+            )
         self.obs_slices: dict[str, slice] = unwrapped.obs_slices
         self.translation_scale = float(unwrapped.translation_scale)
         self.rotation_scale = float(unwrapped.rotation_scale)
@@ -173,11 +135,11 @@ class BimanualPhaseExpert:
             self._held_goals = phase.goals(parts, progress)
         self._previous_phase = index
         action = np.zeros(len(ARMS) * ACTION_DIM_PER_ARM)
-        for k, (arm, goal) in enumerate(zip(ARMS, self._held_goals)):
+        for k, (arm, goal) in enumerate(zip(ARMS, self._held_goals, strict=True)):
             block = action[k * ACTION_DIM_PER_ARM : (k + 1) * ACTION_DIM_PER_ARM]
             translation = phase.gains[k] * (goal.position - parts[f"{arm}_ee_pos"])
             block[:3] = _shorten(translation, phase.speed * self.translation_scale) / self.translation_scale
-            rotation = phase.gains[k] * _rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
+            rotation = phase.gains[k] * rotation_between(parts[f"{arm}_ee_quat"], goal.quat)
             block[3:6] = _shorten(rotation, phase.speed * self.rotation_scale) / self.rotation_scale
             block[6] = goal.gripper
         self._t += 1
@@ -263,12 +225,12 @@ class InsertionExpert(BimanualPhaseExpert):
         self.pitch = float(pitch)
 
     def _peg_tip(self, p: dict[str, np.ndarray]) -> np.ndarray:
-        return p["red_peg_joint_pos"] + _rotate(p["red_peg_joint_quat"], np.array([-self.peg_half_length, 0.0, 0.0]))
+        return p["red_peg_joint_pos"] + rotate(p["red_peg_joint_quat"], np.array([-self.peg_half_length, 0.0, 0.0]))
 
     def _socket_point(self, p: dict[str, np.ndarray], outside: float) -> np.ndarray:
         """The point on the socket's axis ``outside`` metres beyond its opening (negative: inside)."""
         offset = np.array([self.socket_half_length + outside, 0.0, 0.0])
-        return p["blue_socket_joint_pos"] + _rotate(p["blue_socket_joint_quat"], offset)
+        return p["blue_socket_joint_pos"] + rotate(p["blue_socket_joint_quat"], offset)
 
     def plan(self, parts: dict[str, np.ndarray]) -> list[Phase]:
         left_pick, right_pick = quat_y(self.pitch), quat_y(-self.pitch)
@@ -285,7 +247,9 @@ class InsertionExpert(BimanualPhaseExpert):
 
         def carry(p: dict[str, np.ndarray], progress: float) -> tuple[ArmGoal, ArmGoal]:
             """Move both objects so that the peg waits in front of the socket's opening."""
-            peg_goal = self.socket_goal + np.array([self.socket_half_length + self.standoff + self.peg_half_length, 0, 0])
+            peg_goal = self.socket_goal + np.array(
+                [self.socket_half_length + self.standoff + self.peg_half_length, 0, 0]
+            )
             return (
                 ArmGoal(p["left_ee_pos"] + self.socket_goal - p["blue_socket_joint_pos"], left_pick, CLOSED),
                 ArmGoal(p["right_ee_pos"] + peg_goal - p["red_peg_joint_pos"], right_pick, CLOSED),
@@ -304,13 +268,13 @@ class InsertionExpert(BimanualPhaseExpert):
                 offset = latched.setdefault("grip_offset", p["right_ee_pos"] - p["red_peg_joint_pos"])
                 left_hold = latched.setdefault("left_hold", p["left_ee_pos"])
                 outside = start + progress * (end - start)
-                socket_axis = _x_axis(p["blue_socket_joint_quat"])
+                socket_axis = x_axis(p["blue_socket_joint_quat"])
                 miss = self._peg_tip(p) - self._socket_point(p, 0.0)
                 if np.linalg.norm(miss - (miss @ socket_axis) * socket_axis) > self.entry_tolerance:
                     outside = max(outside, min(start, self.entry_tolerance))  # wait at the opening
                 peg_goal = p["red_peg_joint_pos"] + self._socket_point(p, outside) - self._peg_tip(p)
-                turn = np.cross(_x_axis(p["red_peg_joint_quat"]), socket_axis)
-                right_quat = _compose(p["right_ee_quat"], _quat_from_rotvec(turn))
+                turn = np.cross(x_axis(p["red_peg_joint_quat"]), socket_axis)
+                right_quat = quat_multiply(quat_from_rotvec(turn), p["right_ee_quat"])
                 return ArmGoal(left_hold, left_pick, CLOSED), ArmGoal(peg_goal + offset, right_quat, CLOSED)
 
             return goals

@@ -10,7 +10,12 @@ it here".
 
 Control runs at 50 Hz (``substeps`` physics steps of 2 ms each), as in ACT, and no
 frame is rendered inside ``step``. Stages follow ACT's contact-based rewards
-(``info["stage"]`` in 0-4, ``reward = stage / 4``); stage 4 is success.
+(``info["stage"]`` in 0-4, ``reward = stage / 4``); stage 4 is success, and a
+gripper "touches" an object when either of its fingers does (ACT looks at one
+finger geom per gripper). Two changes to the bundled models, made at load time: the
+welds are stiffened (``WELD_SOLREF``, ``WELD_SOLIMP``: the bundled ones leave the
+gripper centimetres behind its target), and the objects start at rest on the table
+instead of being dropped from 3 cm.
 
 Action, per arm (left first, then right), all in ``[-1, 1]``::
 
@@ -41,6 +46,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from pfrl_gym.envs.aloha.geometry import quat_from_rotvec, quat_multiply
+
 __all__ = ["AlohaBimanualEnv", "AlohaTransferCubeEnv", "AlohaInsertionEnv", "aloha_assets_dir", "ARMS"]
 
 ARMS = ("left", "right")
@@ -48,7 +55,16 @@ ACTION_DIM_PER_ARM = 7
 MAX_STAGE = 4
 # ACT's start pose of one arm: 6 joints, then the two finger slides (nearly closed).
 _START_ARM_QPOS = np.array([0.0, -0.96, 1.16, 0.0, -0.3, 0.0, 0.02239, -0.02239])
-_ARM_JOINTS = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate", "left_finger", "right_finger")
+_ARM_JOINTS = (
+    "waist",
+    "shoulder",
+    "elbow",
+    "forearm_roll",
+    "wrist_angle",
+    "wrist_rotate",
+    "left_finger",
+    "right_finger",
+)
 _FINGER_GEOMS = ("10_left_gripper_finger", "10_right_gripper_finger")
 # EE targets are clipped to this box (metres, world frame; the table top is z = 0).
 WORKSPACE_LOW = np.array([-0.5, 0.2, 0.0])
@@ -71,22 +87,6 @@ def aloha_assets_dir() -> Path:
         "the ALOHA envs need the MJCF models of the gym-aloha package; install them with "
         "`pip install --no-deps gym-aloha` (--no-deps keeps dm-control from changing your mujoco)"
     )
-
-
-def _quat_multiply(left: np.ndarray, right: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, left, right)
-    return out
-
-
-def _quat_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        out[:] = (1.0, 0.0, 0.0, 0.0)
-    else:
-        mujoco.mju_axisAngle2Quat(out, rotvec / angle, angle)
-    return out
 
 
 class _ContactTable:
@@ -220,7 +220,11 @@ class AlohaBimanualEnv(gym.Env):
         for arm in ARMS:
             blocks += [(f"{arm}_ee_pos", 3, WORKSPACE_LOW, WORKSPACE_HIGH), (f"{arm}_ee_quat", 4, -1.0, 1.0)]
         for name in self.objects:
-            blocks += [(f"{name}_pos", 3, -np.inf, np.inf), (f"{name}_quat", 4, -1.0, 1.0), (f"{name}_vel", 6, -np.inf, np.inf)]
+            blocks += [
+                (f"{name}_pos", 3, -np.inf, np.inf),
+                (f"{name}_quat", 4, -1.0, 1.0),
+                (f"{name}_vel", 6, -np.inf, np.inf),
+            ]
         self.obs_slices: dict[str, slice] = {}
         lows, highs, start = [], [], 0
         for name, size, low, high in blocks:
@@ -228,7 +232,9 @@ class AlohaBimanualEnv(gym.Env):
             lows.append(np.broadcast_to(low, (size,)))
             highs.append(np.broadcast_to(high, (size,)))
             start += size
-        return spaces.Box(np.concatenate(lows).astype(np.float32), np.concatenate(highs).astype(np.float32), dtype=np.float32)
+        return spaces.Box(
+            np.concatenate(lows).astype(np.float32), np.concatenate(highs).astype(np.float32), dtype=np.float32
+        )
 
     # ------------------------------------------------------------------ task hooks
     def _place_objects(self) -> None:
@@ -239,10 +245,11 @@ class AlohaBimanualEnv(gym.Env):
         """The task's reward stage (0-4) from the current contacts (``self._contacts``)."""
         raise NotImplementedError
 
-    def _set_object_pose(self, name: str, position: np.ndarray, quat: np.ndarray = np.array([1.0, 0.0, 0.0, 0.0])) -> None:
+    def _set_object_pose(self, name: str, position: np.ndarray) -> None:
+        """Place free body ``name`` at ``position``, upright (ACT does not rotate the objects)."""
         adr = self._object_qpos[name]
         self.data.qpos[adr : adr + 3] = position
-        self.data.qpos[adr + 3 : adr + 7] = quat
+        self.data.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -257,7 +264,7 @@ class AlohaBimanualEnv(gym.Env):
         for k in range(len(ARMS)):  # put each EE target where the weld already holds the gripper
             inverse_weld = np.empty(4)
             mujoco.mju_negQuat(inverse_weld, self._weld_quat[k])
-            self._ee_quat[k] = _quat_multiply(data.xquat[self._gripper_body[k]], inverse_weld)
+            self._ee_quat[k] = quat_multiply(data.xquat[self._gripper_body[k]], inverse_weld)
             offset = np.empty(3)
             mujoco.mju_rotVecQuat(offset, self._weld_pos[k], self._ee_quat[k])
             self._ee_pos[k] = np.clip(data.xpos[self._gripper_body[k]] - offset, WORKSPACE_LOW, WORKSPACE_HIGH)
@@ -274,7 +281,7 @@ class AlohaBimanualEnv(gym.Env):
         action = np.clip(action, -1.0, 1.0).reshape(len(ARMS), ACTION_DIM_PER_ARM)
         self._ee_pos = np.clip(self._ee_pos + self.translation_scale * action[:, :3], WORKSPACE_LOW, WORKSPACE_HIGH)
         for k in range(len(ARMS)):
-            rotated = _quat_multiply(_quat_from_rotvec(self.rotation_scale * action[k, 3:6]), self._ee_quat[k])
+            rotated = quat_multiply(quat_from_rotvec(self.rotation_scale * action[k, 3:6]), self._ee_quat[k])
             self._ee_quat[k] = rotated / np.linalg.norm(rotated)
             opening = self._finger_low + 0.5 * (action[k, 6] + 1.0) * (self._finger_high - self._finger_low)
             self.data.ctrl[self._finger_actuators[k]] = (opening, -opening)
@@ -290,14 +297,17 @@ class AlohaBimanualEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
+            failure = None
             try:
                 self._renderer = mujoco.Renderer(self.model, height=self.height, width=self.width)
-            except Exception as error:
+            except Exception as error:  # raised below, so that the half-built Renderer is freed here
+                failure = f"{type(error).__name__}: {error}"
+            if failure is not None:
                 raise RuntimeError(
-                    f"MuJoCo offscreen rendering failed (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {error}. "
+                    f"MuJoCo offscreen rendering failed (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {failure}. "
                     "Without a display, set MUJOCO_GL=egl (GPU or Mesa EGL) or MUJOCO_GL=osmesa (software) "
                     "before starting Python, or make the env with render_mode=None."
-                ) from error
+                )
         self._renderer.update_scene(self.data, camera=self.camera)
         return self._renderer.render()
 
@@ -350,7 +360,8 @@ class AlohaTransferCubeEnv(AlohaBimanualEnv):
     """The right arm picks up a cube and hands it over to the left arm (ACT's transfer-cube).
 
     Stages: 1 right gripper touches the cube, 2 ... and the cube is off the table,
-    3 left gripper touches the cube, 4 (success) both left fingers hold the cube off the table.
+    3 left gripper touches the cube, 4 (success) both left fingers hold the cube off the
+    table (ACT asks one left finger to touch it; "held by the left gripper" asks a grasp).
     The cube starts at x in [0, 0.2], y in [0.4, 0.6] (ACT's range), resting on the table.
     """
 
@@ -381,8 +392,10 @@ class AlohaInsertionEnv(AlohaBimanualEnv):
 
     Stages: 1 left gripper touches the socket and right gripper the peg, 2 ... with both
     off the table, 3 peg touches socket with both off the table, 4 (success) peg touches
-    the pin inside the socket. Peg x in [0.1, 0.2], socket x in [-0.2, -0.1], both y in
-    [0.4, 0.6] (ACT's ranges), resting on the table.
+    the pin inside the socket. Stage 4 is a contact: with ``terminate_on_success=False``
+    a peg held by friction may rest a millimetre short of the pin afterwards. Peg x in
+    [0.1, 0.2], socket x in [-0.2, -0.1], both y in [0.4, 0.6] (ACT's ranges), resting
+    on the table.
     """
 
     model_file = "bimanual_viperx_end_effector_insertion.xml"
