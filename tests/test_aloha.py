@@ -100,11 +100,12 @@ def test_stage_rises_through_an_expert_episode(env_id):
     stages, info, terminated, length = run_expert(env, seed=1)
     assert terminated and info["is_success"] and stages[-1] == 4
     assert length < ALOHA_HORIZON
-    # The best stage so far passes every level in order: touch/grasp, lift, contact, success.
-    best = np.maximum.accumulate(stages)
-    first_reached = [int(np.argmax(best >= level)) for level in (1, 2, 4)]
-    assert all(best[-1] >= level for level in (1, 2, 4))
-    assert first_reached == sorted(first_reached) and first_reached[0] > 0
+    # Nothing at first, a touch on the table (1), then a carry that stays lifted (>= 2) up to success (4).
+    success_at = stages.index(4)
+    lifted = np.array(stages[:success_at]) >= 2
+    carry_start = success_at - int(np.argmin(lifted[::-1])) if not lifted.all() else 0
+    assert stages[0] == 0 and 1 in stages[:carry_start]
+    assert success_at - carry_start >= 20  # lifted for at least 0.4 s without a drop
 
 
 def test_expert_keeps_holding_without_termination():
@@ -123,8 +124,9 @@ def test_random_policy_does_not_succeed(env_id):
         env.reset(seed=seed)
         truncated = terminated = False
         while not (terminated or truncated):
-            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            obs, _, terminated, truncated, info = env.step(env.action_space.sample())
             best_stage = max(best_stage, info["stage"])
+            assert env.observation_space.contains(obs)
         successes += info["is_success"]
     assert successes == 0 and best_stage < 3
 

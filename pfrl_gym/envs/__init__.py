@@ -35,6 +35,9 @@ def register_envs() -> None:
     from pfrl_gym.envs.metaworld import register_metaworld_envs
 
     register_metaworld_envs()
+    from pfrl_gym.envs.aloha import register_aloha_envs
+
+    register_aloha_envs()
 
 
 register_envs()

@@ -220,6 +220,29 @@ class ProgressField:
             raise ValueError(f"task {task!r} is unknown: the field has no data yet (add trajectories first)")
         return self.buffer.task_index(task)
 
+    def to_decision_level(self, stride: int) -> None:
+        """Re-express stored step-level data as one row per executed chunk (``chunk_size`` becomes 1).
+
+        Offline demonstrations are stored per env step with ``chunk_size = H``; online
+        rollouts on a chunked env have one observation per decision. Keeping rows
+        ``0, H, 2H, ...`` and the terminal of each stored trajectory turns the former into
+        the latter. Distances stay counted in chunks (``d = (g - t) / H`` before, ``g' - t'``
+        after), so the learned head keeps its meaning. Stored actions are dropped.
+        """
+        if stride <= 0:
+            raise ValueError(f"stride must be a positive number of stored steps per chunk, got {stride}")
+        old, self.config.chunk_size, self.config.action_dim = self.buffer, 1, 0
+        if old is None:
+            return
+        self.buffer = TrajectoryBuffer(old.feature_dim, self.config.capacity, chunk_size=1)
+        for task in old.tasks:
+            self.buffer.task_index(task)
+        for observations, success, task in old.trajectories():
+            rows = np.arange(0, len(observations), stride)
+            if rows[-1] != len(observations) - 1:
+                rows = np.append(rows, len(observations) - 1)
+            self.buffer.add(Trajectory(observations[rows], success, task))
+
     # ------------------------------------------------------------------ features
     def _features(self, observations: np.ndarray | torch.Tensor, encoder: Encoder | None) -> torch.Tensor:
         """Observation vectors -> features ``h`` on the head's device, checked for shape and finiteness."""
@@ -502,6 +525,10 @@ class ProgressField:
         tmp = path.with_name(path.name + ".tmp")
         torch.save(self.state_dict(include_buffer), tmp)
         os.replace(tmp, path)
+
+    def load_state_dict(self, state: dict, strict: bool = True) -> None:
+        """Replace this field by the saved one in ``state`` (for owners that save via state dicts, e.g. SB3)."""
+        self.__dict__.update(ProgressField.from_state_dict(state, device=self.device).__dict__)
 
     @classmethod
     def from_state_dict(cls, state: dict, device: torch.device | str = "cpu") -> ProgressField:

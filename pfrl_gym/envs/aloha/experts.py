@@ -114,6 +114,7 @@ class BimanualPhaseExpert:
 
     @property
     def phase(self) -> Phase:
+        """The phase the next action belongs to."""
         return self._phases[self.phase_index]
 
     def reset(self, observation: np.ndarray, info: dict) -> None:
@@ -129,7 +130,7 @@ class BimanualPhaseExpert:
         index = self.phase_index
         phase = self._phases[index]
         parts = self.parts(observation)
-        if phase.track or self._t == 0 or index != self._previous_phase:
+        if phase.track or index != self._previous_phase:
             first_step = self._phase_ends[index] - phase.steps
             progress = min(max((self._t - first_step) / phase.steps, 0.0), 1.0)
             self._held_goals = phase.goals(parts, progress)
@@ -201,7 +202,8 @@ class InsertionExpert(BimanualPhaseExpert):
     goal puts the peg's tip on a point of the socket's axis that slides in with the
     phase's progress, turns the peg's axis onto the socket's, and holds the tip at
     the opening while it is off the axis, so a peg that tilted in the gripper or a
-    socket pushed by action noise still meets.
+    socket pushed by action noise still meets. The 2 cm peg is held by friction alone:
+    action noise above about 0.1 shakes it loose (``benchmarks/bimanual.md``).
 
     :param env: an ``AlohaInsertion`` env.
     :param pitch: downward pitch of both grippers while picking (radians).
@@ -219,6 +221,7 @@ class InsertionExpert(BimanualPhaseExpert):
     press = 0.003  # how far the peg's tip is aimed past the pin's face
     peg_gain = 0.3  # the right arm's tracking gain while aligning: low, so a peg held by friction is not shaken loose
     entry_tolerance = 0.004  # the peg's tip waits outside the opening while further than this from the socket's axis
+    lost_distance = 0.03  # the peg counts as dropped once this far from where the grip holds it
 
     def __init__(self, env: gym.Env, pitch: float = np.pi / 3):
         super().__init__(env)
@@ -266,7 +269,9 @@ class InsertionExpert(BimanualPhaseExpert):
 
             def goals(p: dict[str, np.ndarray], progress: float) -> tuple[ArmGoal, ArmGoal]:
                 offset = latched.setdefault("grip_offset", p["right_ee_pos"] - p["red_peg_joint_pos"])
-                left_hold = latched.setdefault("left_hold", p["left_ee_pos"])
+                left_hold = ArmGoal(latched.setdefault("left_hold", p["left_ee_pos"]), left_pick, CLOSED)
+                if np.linalg.norm(p["red_peg_joint_pos"] + offset - p["right_ee_pos"]) > self.lost_distance:
+                    return left_hold, ArmGoal(p["right_ee_pos"], p["right_ee_quat"], CLOSED)  # dropped: stay put
                 outside = start + progress * (end - start)
                 socket_axis = x_axis(p["blue_socket_joint_quat"])
                 miss = self._peg_tip(p) - self._socket_point(p, 0.0)
@@ -275,7 +280,7 @@ class InsertionExpert(BimanualPhaseExpert):
                 peg_goal = p["red_peg_joint_pos"] + self._socket_point(p, outside) - self._peg_tip(p)
                 turn = np.cross(x_axis(p["red_peg_joint_quat"]), socket_axis)
                 right_quat = quat_multiply(quat_from_rotvec(turn), p["right_ee_quat"])
-                return ArmGoal(left_hold, left_pick, CLOSED), ArmGoal(peg_goal + offset, right_quat, CLOSED)
+                return left_hold, ArmGoal(peg_goal + offset, right_quat, CLOSED)
 
             return goals
 

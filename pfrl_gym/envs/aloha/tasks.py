@@ -66,8 +66,10 @@ _ARM_JOINTS = (
     "right_finger",
 )
 _FINGER_GEOMS = ("10_left_gripper_finger", "10_right_gripper_finger")
-# EE targets are clipped to this box (metres, world frame; the table top is z = 0).
-WORKSPACE_LOW = np.array([-0.5, 0.2, 0.0])
+# EE targets are clipped to this box (metres, world frame). The table top is z = 0 and its
+# collision hull 3 cm thick; the fingertips reach up to 3 cm below the EE target, so the
+# floor keeps a gripper pressed on the table from pushing objects through it.
+WORKSPACE_LOW = np.array([-0.5, 0.2, 0.01])
 WORKSPACE_HIGH = np.array([0.5, 0.8, 0.5])
 # The bundled welds (solimp 0.25) leave a gripper centimetres behind its target against the
 # arms' joint friction; these stiffer settings track to about a millimetre within 0.2 s.

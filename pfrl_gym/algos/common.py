@@ -1,0 +1,115 @@
+"""Pieces shared by PF-AWR and PF-GRPO: policy-side observations, the field they train, its diagnostics."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
+from pfrl_gym.data.demos import load_demos
+from pfrl_gym.data.trajectory import Trajectory
+from pfrl_gym.progress import ProgressField, value_order_correlation
+from pfrl_gym.wrappers.instruction import flatten_observations, tokenize_instruction
+
+__all__ = [
+    "FEATURE_SOURCES",
+    "as_policy_trajectory",
+    "chunk_geometry",
+    "load_trajectories",
+    "make_field",
+    "progress_diagnostics",
+]
+
+#: what the Progress Field reads: the policy trunk's readout ``h`` (stop-gradient) or the flat observation
+FEATURE_SOURCES = ("policy", "raw")
+
+
+def chunk_geometry(action_space: spaces.Box, step_action_dim: int) -> int:
+    """``H`` from a chunk action space ``Box(H * A)`` and the env's per-step action size ``A``."""
+    chunk_dim = int(np.prod(action_space.shape))
+    if step_action_dim <= 0 or chunk_dim % step_action_dim:
+        raise ValueError(
+            f"the policy's action space has {chunk_dim} values, not a whole number of {step_action_dim}-d env "
+            "actions: wrap the env in ActionChunkWrapper(env, chunk_size) with the dataset's env"
+        )
+    return chunk_dim // step_action_dim
+
+
+def as_policy_trajectory(trajectory: Trajectory, observation_space: spaces.Space) -> Trajectory:
+    """A raw-state trajectory in the policy's flat observation layout (``spaces.flatten`` of its space).
+
+    For an :class:`~pfrl_gym.wrappers.InstructionWrapper` space the instruction's word ids are
+    put in front of every state, exactly as the wrapper and ``flatten_observations`` do.
+    """
+    states = trajectory.observations
+    if isinstance(observation_space, spaces.Dict) and "instruction" in observation_space.spaces:
+        state_space = observation_space["state"]
+        if trajectory.instruction is None:
+            raise ValueError("the policy reads instructions, but a trajectory has none: collect it with collect_demos")
+        words = observation_space["instruction"]
+        tokens = tokenize_instruction(trajectory.instruction, words.shape[0], int(words.high.max()) + 1)
+        batch = {"instruction": np.tile(tokens, (len(states), 1)), "state": states}
+    elif isinstance(observation_space, spaces.Box):
+        state_space, batch = observation_space, states
+    else:
+        raise ValueError(f"unsupported policy observation space {observation_space}")
+    if state_space.shape != states.shape[1:]:
+        raise ValueError(
+            f"dataset observations have shape {states.shape[1:]}, but the env's state space is {state_space.shape}: "
+            "the dataset was collected on a different env"
+        )
+    flat = flatten_observations(observation_space, batch)
+    return Trajectory(flat, trajectory.success, trajectory.task, trajectory.actions, trajectory.instruction, trajectory.info)
+
+
+def load_trajectories(dataset: str | os.PathLike | Sequence[Trajectory]) -> list[Trajectory]:
+    """A Minari dataset (path or id) or an in-memory list, as trajectories."""
+    if isinstance(dataset, str | os.PathLike):
+        return load_demos(Path(dataset) if Path(dataset).exists() else str(dataset))
+    trajectories = list(dataset)
+    if not trajectories or not all(isinstance(t, Trajectory) for t in trajectories):
+        raise ValueError("dataset must be a Minari dataset path/id or a non-empty list of Trajectory")
+    return trajectories
+
+
+def make_field(
+    features: str,
+    feature_dim: int,
+    observation_dim: int,
+    chunk_size: int,
+    action_dim: int,
+    device: th.device,
+    seed: int | None,
+    field_kwargs: dict[str, Any] | None,
+) -> ProgressField:
+    """The Progress Field an algorithm trains, reading ``features`` (:data:`FEATURE_SOURCES`)."""
+    if features not in FEATURE_SOURCES:
+        raise ValueError(f"features must be one of {FEATURE_SOURCES}, got {features!r}")
+    kwargs = dict(field_kwargs or {})
+    kwargs.setdefault("seed", 0 if seed is None else seed)
+    return ProgressField(
+        feature_dim=feature_dim if features == "policy" else observation_dim,
+        chunk_size=chunk_size,
+        observation_dim=observation_dim,
+        action_dim=action_dim,
+        device=device,
+        **kwargs,
+    )
+
+
+def progress_diagnostics(
+    field: ProgressField, trajectories: Sequence[Trajectory], encoder, prefix: str = "progress"
+) -> dict[str, float]:
+    """Mean value-order correlation of the field on successful and on failed trajectories."""
+    metrics: dict[str, float] = {}
+    for label, wanted in (("voc_success", True), ("voc_failure", False)):
+        chosen = [t for t in trajectories if t.success == wanted]
+        values = [v for v in field.trajectory_values(chosen, encoder) if v is not None]
+        if values:
+            metrics[f"{prefix}/{label}"] = float(np.mean([value_order_correlation(v) for v in values]))
+    return metrics

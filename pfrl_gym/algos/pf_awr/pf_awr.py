@@ -1,0 +1,249 @@
+"""PF-AWR: offline PF-RL, advantage-weighted imitation with the Progress Field (eq. offline_awbc)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import update_learning_rate
+
+from pfrl_gym.algos.common import (
+    as_policy_trajectory,
+    chunk_geometry,
+    load_trajectories,
+    make_field,
+    progress_diagnostics,
+)
+from pfrl_gym.algos.policies import ChunkedPolicy
+from pfrl_gym.data.trajectory import Trajectory
+from pfrl_gym.progress import ProgressField
+from pfrl_gym.wrappers.instruction import flat_observation_dim
+
+__all__ = ["PFAWR"]
+
+
+class PFAWR(BaseAlgorithm):
+    """Progress-Field advantage-weighted regression (PF-RL's offline stage, eq. offline_awbc).
+
+    Every gradient step interleaves Progress-Field learning with policy learning on the
+    same data (Algorithm 1 of the paper): ``pf_updates_per_step`` updates of ``L_PF``
+    (eq. pf_loss) on features ``h = sg[f(o, l)]`` of the current policy trunk (or the raw
+    observations), then one imitation step
+
+    ``L_off = E[min(exp(A_prog_t / beta), weight_max) * l_policy(o_t, l, a_{t:t+H-1})]``
+
+    with ``A_prog`` of eq. progress_advantage (own terminal as the goal for successful
+    demonstrations, the task prototype for failed ones; prototypes are anchored on the
+    successful demonstrations). ``beta=None`` gives weight 1 everywhere: plain behaviour
+    cloning through the same code path (the field still trains, so a BC checkpoint carries
+    a field too and both arms cost the same). One ``learn`` timestep is one gradient step.
+
+    Paper: "Progress Field Reinforcement Learning" (PF-RL), Sec. "PF-RL Policy Optimization".
+
+    :param policy: ``"ChunkedPolicy"`` or a policy class.
+    :param env: the chunked env the policy acts in (``ActionChunkWrapper`` over
+        ``InstructionWrapper`` for instruction-conditioned policies); used for spaces and evaluation.
+    :param dataset: a Minari dataset path or id, or a list of step-level :class:`~pfrl_gym.data.Trajectory`
+        with actions (``collect_demos`` / ``load_demos``).
+    :param beta: advantage temperature (0.5 in simulation, 1.5 for conservative updates); ``None`` is BC.
+    :param weight_max: clip of the AWR weight (AWR practice; 20).
+    :param batch_size: minibatch size of both the field and the policy step.
+    :param learning_rate: policy learning rate (or schedule).
+    :param pf_updates_per_step: field updates before each policy step.
+    :param features: ``"policy"`` (trunk readout, stop-gradient) or ``"raw"`` (flat observations).
+    :param field_kwargs: :class:`~pfrl_gym.progress.ProgressField` arguments (``hidden_dim``, ``expectile``, ...).
+    :param normalize_weights: divide the clipped weights by their batch mean, so the policy's
+        effective learning rate matches BC's (the paper uses the raw weights: default off).
+    :param max_grad_norm: policy gradient clipping.
+    :param diagnostics_interval: gradient steps between VOC diagnostics (``progress/voc_*``).
+    :param policy_kwargs: :class:`~pfrl_gym.algos.ChunkedPolicy` arguments.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"ChunkedPolicy": ChunkedPolicy}
+    policy: ChunkedPolicy
+
+    def __init__(
+        self,
+        policy: str | type[ChunkedPolicy],
+        env: GymEnv | str | None,
+        dataset: str | os.PathLike | Sequence[Trajectory] | None = None,
+        beta: float | None = 0.5,
+        weight_max: float = 20.0,
+        batch_size: int = 256,
+        learning_rate: float | Schedule = 3e-4,
+        pf_updates_per_step: int = 1,
+        features: str = "policy",
+        field_kwargs: dict[str, Any] | None = None,
+        normalize_weights: bool = False,
+        max_grad_norm: float = 1.0,
+        diagnostics_interval: int = 500,
+        policy_kwargs: dict[str, Any] | None = None,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            policy_kwargs=policy_kwargs,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            support_multi_env=True,
+            seed=seed,
+            supported_action_spaces=(spaces.Box,),
+        )
+        if beta is not None and beta <= 0:
+            raise ValueError(f"beta must be positive (or None for plain BC), got {beta}")
+        self.dataset = dataset
+        self.beta = beta
+        self.weight_max = weight_max
+        self.batch_size = batch_size
+        self.pf_updates_per_step = pf_updates_per_step
+        self.features = features
+        self.field_kwargs = dict(field_kwargs or {})
+        self.normalize_weights = normalize_weights
+        self.max_grad_norm = max_grad_norm
+        self.diagnostics_interval = diagnostics_interval
+        self.progress_field: ProgressField
+        if _init_setup_model:
+            if dataset is None:
+                raise ValueError("PFAWR needs a dataset: a Minari dataset path/id or a list of Trajectory")
+            self._setup_model()
+
+    # ------------------------------------------------------------------ setup
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        self.policy = self.policy_class(
+            self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
+        ).to(self.device)
+        trajectories = [] if self.dataset is None else load_trajectories(self.dataset)
+        step_action_dim = trajectories[0].actions.shape[1] if trajectories else self.field_kwargs.get("_action_dim", 0)
+        if trajectories and any(t.actions is None for t in trajectories):
+            raise ValueError("PFAWR imitates actions, but the dataset has trajectories without actions")
+        self.chunk_size = chunk_geometry(self.action_space, step_action_dim) if step_action_dim else 1
+        self.progress_field = make_field(
+            self.features,
+            feature_dim=self.policy.features_dim,
+            observation_dim=flat_observation_dim(self.observation_space),
+            chunk_size=self.chunk_size,
+            action_dim=step_action_dim,
+            device=self.device,
+            seed=self.seed,
+            field_kwargs={k: v for k, v in self.field_kwargs.items() if not k.startswith("_")},
+        )
+        self.field_kwargs["_action_dim"] = step_action_dim  # lets load() rebuild the field before its state arrives
+        for trajectory in trajectories:
+            self.progress_field.add(as_policy_trajectory(trajectory, self.observation_space))
+        self.dataset = None  # now held by the field's buffer (saved with it)
+
+    @property
+    def encoder(self):
+        """What the field reads observations through: the policy trunk (no grad) or nothing."""
+        return self.policy.flat_encoder if self.features == "policy" else None
+
+    # ----------------------------------------------------------------- training
+    def train_step(self) -> dict[str, float]:
+        """PF updates then one weighted imitation step (eq. pf_loss, eq. offline_awbc)."""
+        field = self.progress_field
+        self.policy.set_training_mode(True)
+        pf_metrics: dict[str, float] = {}
+        for _ in range(self.pf_updates_per_step):
+            pf_metrics = field.update(self.batch_size, self.encoder)
+        batch = field.sample(self.batch_size)
+        observations = th.as_tensor(field.buffer.observations[batch.t], device=self.device)
+        chunks = th.as_tensor(field.buffer.action_chunks(batch), device=self.device)
+        losses = self.policy.imitation_loss(observations, chunks)
+        metrics = {f"progress/{k}": v for k, v in pf_metrics.items()}
+        if self.beta is None:
+            weights = th.ones_like(losses)
+        else:
+            advantages = field.batch_advantages(batch, self.encoder).to(self.device)
+            raw = th.exp(advantages / self.beta)
+            weights = raw.clamp(max=self.weight_max)
+            if self.normalize_weights:
+                weights = weights / weights.mean()
+            metrics.update(
+                {
+                    "progress/advantage_mean": float(advantages.mean()),
+                    "progress/advantage_std": float(advantages.std()),
+                    "train/weight_mean": float(weights.mean()),
+                    "train/weight_max": float(weights.max()),
+                    "train/weight_clipped_fraction": float((raw > self.weight_max).float().mean()),
+                }
+            )
+        loss = (weights * losses).mean()
+        self.policy.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+        self.policy.optimizer.step()
+        metrics.update({"train/loss": float(loss.detach()), "train/imitation_loss": float(losses.detach().mean())})
+        return metrics
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 100,
+        tb_log_name: str = "PFAWR",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> PFAWR:
+        """Run ``total_timesteps`` gradient steps (callbacks are called after each)."""
+        total_timesteps, callback = self._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        callback.on_training_start(locals(), globals())
+        while self.num_timesteps < total_timesteps:
+            self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
+            update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
+            metrics = self.train_step()
+            self.num_timesteps += 1
+            self._n_updates += 1
+            if not self._on_step(callback):
+                break
+            if self.diagnostics_interval and self.num_timesteps % self.diagnostics_interval == 0:
+                metrics.update(self.diagnostics())
+            if log_interval and self.num_timesteps % log_interval == 0:
+                self._log(metrics)
+        callback.on_training_end()
+        return self
+
+    def _on_step(self, callback: BaseCallback) -> bool:
+        callback.update_locals(locals())
+        return callback.on_step()
+
+    def diagnostics(self, max_trajectories: int = 32) -> dict[str, float]:
+        """VOC of the field on (up to ``max_trajectories``) stored successes and failures."""
+        stored = self.progress_field.buffer.trajectories()[:max_trajectories]
+        trajectories = [Trajectory(obs, ok, task) for obs, ok, task in stored]
+        return progress_diagnostics(self.progress_field, trajectories, self.encoder)
+
+    def _log(self, metrics: dict[str, float]) -> None:
+        for key, value in metrics.items():
+            self.logger.record(key, value)
+        self.logger.record("train/n_updates", self._n_updates)
+        self.logger.record("train/learning_rate", self.lr_schedule(self._current_progress_remaining))
+        self.logger.record("time/gradient_steps", self.num_timesteps)
+        self.logger.dump(step=self.num_timesteps)
+
+    # -------------------------------------------------------------- persistence
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "progress_field", "dataset"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "policy.optimizer", "progress_field"], []
+
+

@@ -1,0 +1,401 @@
+"""PF-GRPO: online PF-RL, grouped GRPO with the per-chunk progress advantage (eq. sim_advantage, eq. grpo)."""
+
+from __future__ import annotations
+
+import copy
+import os
+import time
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
+from stable_baselines3.common.utils import configure_logger, update_learning_rate
+
+from pfrl_gym.algos.common import as_policy_trajectory, load_trajectories, make_field, progress_diagnostics
+from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
+from pfrl_gym.algos.policies import ChunkedPolicy
+from pfrl_gym.data.trajectory import Trajectory
+from pfrl_gym.progress import ProgressField
+
+__all__ = ["PFGRPO", "grpo_advantages"]
+
+
+def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """``A_GRPO_i = (R_i - mean(R)) / (std(R) + eps)`` per group (eq. sim_advantage), 0 for uniform groups.
+
+    :param successes: ``(n_groups, group_size)`` binary trajectory rewards.
+    """
+    rewards = np.asarray(successes, dtype=np.float64)
+    mean = rewards.mean(axis=1, keepdims=True)
+    std = rewards.std(axis=1, keepdims=True)
+    advantages = (rewards - mean) / (std + eps)
+    return np.where(std > 0, advantages, 0.0).astype(np.float32)
+
+
+class PFGRPO(BaseAlgorithm):
+    """Progress-Field GRPO (PF-RL's online stage in simulation).
+
+    Each iteration runs one full episode in every env of ``n_groups`` groups of
+    ``group_size`` envs that share their initial state; adds the episodes to the
+    Progress Field's buffer (next to the offline demonstrations) and updates the field
+    ``pf_updates_per_iteration`` times on features of the current policy; then scores
+    every decision step with
+
+    ``A_{i,t} = A_GRPO_i + lambda_prog * A_prog_{i,t}``                 (eq. sim_advantage)
+
+    (``A_prog`` from the features cached at rollout time, goal = own terminal for
+    successes and the task prototype for failures) and optimises the clipped surrogate
+    on the whole-chunk ratio with separate low/high clips (eq. grpo) for ``n_epochs``
+    epochs of minibatches. ``lambda_prog=0`` is exactly plain GRPO;
+    ``use_grpo_advantage=False`` is the "A_prog only" ablation. One ``learn`` timestep
+    is one env step; callbacks are called once per iteration.
+
+    :param policy: ``"ChunkedPolicy"`` or a policy class.
+    :param env: an env id, a list of env ids (one task per group, round-robin), or a
+        ready :class:`~pfrl_gym.algos.groups.GroupRolloutEnv`.
+    :param n_groups: groups per iteration (ignored for a ready group env).
+    :param group_size: ``G``, rollouts per group (8 in the paper).
+    :param chunk_size: ``H``, env steps per action chunk.
+    :param env_kwargs: ``gym.make`` arguments of every env.
+    :param lambda_prog: weight of ``A_prog`` (1.0; 0 is plain GRPO).
+    :param use_grpo_advantage: include ``A_GRPO`` (False: "A_prog only").
+    :param learning_rate: policy learning rate (or schedule).
+    :param n_epochs: passes over each iteration's decision steps.
+    :param batch_size: minibatch size of the policy update.
+    :param clip_range_low: ``epsilon_low`` (ratio floor ``1 - epsilon_low``).
+    :param clip_range_high: ``epsilon_high`` (ratio ceiling ``1 + epsilon_high``; RLinf uses 0.28).
+    :param max_grad_norm: gradient clipping.
+    :param kl_coef: weight of a KL penalty to the starting policy (0: none).
+    :param ent_coef: entropy bonus (0: none).
+    :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
+    :param pf_updates_per_iteration: field updates per iteration.
+    :param pf_batch_size: field batch size.
+    :param features: ``"policy"`` (trunk readout) or ``"raw"`` (flat observations) for the field.
+    :param demos: offline demonstrations kept in the field's buffer (dataset path/id or trajectories).
+    :param progress_field: a field to continue from (e.g. a PF-AWR run's); built here if ``None``.
+    :param field_kwargs: :class:`~pfrl_gym.progress.ProgressField` arguments for a new field.
+    :param policy_kwargs: :class:`~pfrl_gym.algos.ChunkedPolicy` arguments.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"ChunkedPolicy": ChunkedPolicy}
+    policy: ChunkedPolicy
+
+    def __init__(
+        self,
+        policy: str | type[ChunkedPolicy],
+        env: str | Sequence[str] | GroupRolloutEnv | None,
+        n_groups: int = 4,
+        group_size: int = 8,
+        chunk_size: int = 1,
+        env_kwargs: dict[str, Any] | None = None,
+        lambda_prog: float = 1.0,
+        use_grpo_advantage: bool = True,
+        learning_rate: float | Schedule = 1e-4,
+        n_epochs: int = 4,
+        batch_size: int = 256,
+        clip_range_low: float = 0.2,
+        clip_range_high: float = 0.28,
+        max_grad_norm: float = 1.0,
+        kl_coef: float = 0.0,
+        ent_coef: float = 0.0,
+        temperature: float = 1.0,
+        pf_updates_per_iteration: int = 50,
+        pf_batch_size: int = 256,
+        features: str = "policy",
+        demos: str | os.PathLike | Sequence[Trajectory] | None = None,
+        progress_field: ProgressField | None = None,
+        field_kwargs: dict[str, Any] | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        super().__init__(
+            policy,
+            None,
+            learning_rate,
+            policy_kwargs=policy_kwargs,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+        )
+        if not use_grpo_advantage and lambda_prog == 0:
+            raise ValueError("use_grpo_advantage=False with lambda_prog=0 leaves no advantage to learn from")
+        self.env_spec = env if not isinstance(env, GroupRolloutEnv) else None
+        self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
+        self.n_groups, self.group_size, self.chunk_size = n_groups, group_size, chunk_size
+        self.env_kwargs = dict(env_kwargs or {})
+        self.lambda_prog, self.use_grpo_advantage = float(lambda_prog), use_grpo_advantage
+        self.n_epochs, self.batch_size = n_epochs, batch_size
+        self.clip_range_low, self.clip_range_high = clip_range_low, clip_range_high
+        self.max_grad_norm, self.kl_coef, self.ent_coef = max_grad_norm, kl_coef, ent_coef
+        self.temperature = temperature
+        self.pf_updates_per_iteration, self.pf_batch_size = pf_updates_per_iteration, pf_batch_size
+        self.features = features
+        self.field_kwargs = dict(field_kwargs or {})
+        self.iteration = 0
+        self.progress_field = progress_field
+        self._demos = demos
+        if _init_setup_model:
+            self._setup_model()
+
+    # ------------------------------------------------------------------ setup
+    def _make_group_env(self) -> GroupRolloutEnv:
+        if self.group_env is None:
+            if self.env_spec is None:
+                raise ValueError("PFGRPO needs an env: an env id, a list of ids, or a GroupRolloutEnv")
+            self.group_env = make_group_vec_env(
+                self.env_spec,
+                self.n_groups,
+                self.group_size,
+                chunk_size=self.chunk_size,
+                seed=0 if self.seed is None else self.seed,
+                env_kwargs=self.env_kwargs,
+            )
+        self.n_groups, self.group_size = self.group_env.n_groups, self.group_env.group_size
+        self.chunk_size = self.group_env.chunk_size
+        return self.group_env
+
+    def _setup_model(self) -> None:
+        group_env = self._make_group_env()
+        self.observation_space, self.action_space = group_env.observation_space, group_env.action_space
+        self.n_envs = group_env.num_envs
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        self.policy = self.policy_class(
+            self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
+        ).to(self.device)
+        if self.progress_field is None:
+            self.progress_field = make_field(
+                self.features,
+                feature_dim=self.policy.features_dim,
+                observation_dim=group_env.flat_dim,
+                chunk_size=1,
+                action_dim=0,
+                device=self.device,
+                seed=self.seed,
+                field_kwargs=self.field_kwargs,
+            )
+        self.add_demonstrations(self._demos)
+        self._demos = None
+        self.reference_policy: ChunkedPolicy | None = None
+
+    def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
+        """Put step-level demonstrations into the field's buffer, one row per chunk of ``H`` steps."""
+        if demos is None:
+            return
+        for trajectory in load_trajectories(demos):
+            flat = as_policy_trajectory(trajectory, self.observation_space)
+            rows = np.arange(0, len(flat.observations), self.chunk_size)
+            if rows[-1] != len(flat.observations) - 1:
+                rows = np.append(rows, len(flat.observations) - 1)
+            self.progress_field.add(Trajectory(flat.observations[rows], flat.success, flat.task))
+
+    @classmethod
+    def from_pretrained(
+        cls, path: str | os.PathLike, env: str | Sequence[str] | GroupRolloutEnv, **kwargs: Any
+    ) -> PFGRPO:
+        """Start from a PF-AWR / BC checkpoint: its policy weights, its field (and the demos in it), its prototypes."""
+        from pfrl_gym.algos.pf_awr import PFAWR
+
+        pretrained = PFAWR.load(path, device=kwargs.get("device", "auto"))
+        field = pretrained.progress_field
+        field.to_decision_level(pretrained.chunk_size)
+        kwargs.setdefault("features", pretrained.features)
+        kwargs.setdefault("chunk_size", pretrained.chunk_size)
+        model = cls(
+            type(pretrained.policy), env, policy_kwargs=pretrained.policy_kwargs, progress_field=field, **kwargs
+        )
+        if model.observation_space != pretrained.observation_space or model.action_space != pretrained.action_space:
+            raise ValueError(
+                f"the checkpoint {path} was trained on observation space {pretrained.observation_space} and action "
+                f"space {pretrained.action_space}, but the env has {model.observation_space} and {model.action_space}; "
+                "use the same env id and chunk_size as the pretraining run"
+            )
+        model.policy.load_state_dict(pretrained.policy.state_dict())
+        return model
+
+    # ------------------------------------------------------------------ rollouts
+    @th.no_grad()
+    def _act(self, observations: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        actions, log_probs, features = self.policy.forward(observations, temperature=self.temperature)
+        return actions.cpu().numpy(), log_probs.cpu().numpy(), features.cpu().numpy()
+
+    def _encoder(self):
+        return self.policy.flat_encoder if self.features == "policy" else None
+
+    def collect_and_score(self) -> tuple[list[GroupEpisode], RolloutStats, list[np.ndarray], dict[str, float]]:
+        """One iteration's rollouts, field updates and per-step advantages ``A`` (eq. sim_advantage)."""
+        self.policy.set_training_mode(False)
+        episodes, stats = self.group_env.collect_episodes(self._act, self.iteration)
+        field = self.progress_field
+        for episode in episodes:
+            field.add(Trajectory(episode.observations, episode.success, episode.task))
+        pf_metrics: dict[str, float] = {}
+        for _ in range(self.pf_updates_per_iteration):
+            pf_metrics = field.update(self.pf_batch_size, self._encoder())
+        # the features cached at rollout time are scored again: no second policy forward
+        scored = [
+            Trajectory(e.features if self.features == "policy" else e.observations, e.success, e.task)
+            for e in episodes
+        ]
+        progress = field.advantages(scored, encoder=None, stride=1) if self.lambda_prog else None
+        group_advantage = grpo_advantages(stats.successes).reshape(-1)
+        advantages = []
+        for j, episode in enumerate(episodes):
+            advantage = np.zeros(episode.num_steps, dtype=np.float32)
+            if self.use_grpo_advantage:
+                advantage += group_advantage[j]
+            if progress is not None:
+                advantage += self.lambda_prog * progress[j]
+            advantages.append(advantage)
+        metrics = {f"progress/{k}": v for k, v in pf_metrics.items()}
+        if progress is not None:
+            flat_progress = np.concatenate(progress)
+            metrics.update(
+                {
+                    "progress/advantage_mean": float(flat_progress.mean()),
+                    "progress/advantage_std": float(flat_progress.std()),
+                    "progress/failures_scored": float(
+                        np.mean([field.prototype_ready(e.task) for e in episodes if not e.success] or [1.0])
+                    ),
+                }
+            )
+            metrics.update(progress_diagnostics(field, scored, encoder=None))
+        return episodes, stats, advantages, metrics
+
+    # ------------------------------------------------------------------ update
+    def train(self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray]) -> dict[str, float]:
+        """Clipped-surrogate epochs on the decision steps of one iteration (eq. grpo)."""
+        self.policy.set_training_mode(True)
+        update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
+        device = self.device
+        observations = th.as_tensor(np.concatenate([e.observations[:-1] for e in episodes]), device=device)
+        actions = th.as_tensor(np.concatenate([e.actions for e in episodes]), device=device)
+        old_log_probs = th.as_tensor(np.concatenate([e.log_probs for e in episodes]), device=device)
+        advantage = th.as_tensor(np.concatenate(advantages), device=device)
+        reference_log_probs = None
+        if self.kl_coef > 0:
+            with th.no_grad():
+                reference_log_probs = self.reference_policy.evaluate_actions(observations, actions, self.temperature)[0]
+        losses, kls, clipped, entropies = [], [], [], []
+        n = len(advantage)
+        for _ in range(self.n_epochs):
+            for index in th.randperm(n, device=device).split(self.batch_size):
+                log_prob, entropy = self.policy.evaluate_actions(observations[index], actions[index], self.temperature)
+                log_ratio = log_prob - old_log_probs[index]
+                ratio = th.exp(log_ratio)
+                surrogate = th.min(
+                    ratio * advantage[index],
+                    th.clamp(ratio, 1 - self.clip_range_low, 1 + self.clip_range_high) * advantage[index],
+                )
+                loss = -surrogate.mean() - self.ent_coef * entropy.mean()
+                if reference_log_probs is not None:
+                    ref_log_ratio = reference_log_probs[index] - log_prob
+                    loss = loss + self.kl_coef * (th.exp(ref_log_ratio) - ref_log_ratio - 1).mean()
+                self.policy.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+                with th.no_grad():
+                    losses.append(float(loss))
+                    kls.append(float(((ratio - 1) - log_ratio).mean()))
+                    outside = (ratio < 1 - self.clip_range_low) | (ratio > 1 + self.clip_range_high)
+                    clipped.append(float(outside.float().mean()))
+                    entropies.append(float(entropy.mean()))
+                self._n_updates += 1
+        return {
+            "train/policy_loss": float(np.mean(losses)),
+            "train/approx_kl": float(np.mean(kls)),
+            "train/clip_fraction": float(np.mean(clipped)),
+            "train/entropy": float(np.mean(entropies)),
+            "train/advantage_mean": float(advantage.mean()),
+            "train/advantage_std": float(advantage.std()),
+            "train/n_updates": float(self._n_updates),
+        }
+
+    # ------------------------------------------------------------------ learn
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "PFGRPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> PFGRPO:
+        """Iterate until ``total_timesteps`` env steps (counted across calls unless reset)."""
+        self.start_time = time.time_ns()
+        if reset_num_timesteps:
+            self.num_timesteps, self.iteration = 0, 0
+        else:
+            total_timesteps += self.num_timesteps
+        self._total_timesteps = total_timesteps
+        self._num_timesteps_at_start = self.num_timesteps
+        if not self._custom_logger:
+            self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps)
+        callback = self._init_callback(callback, progress_bar)
+        if self.kl_coef > 0 and self.reference_policy is None:
+            self.reference_policy = copy.deepcopy(self.policy).requires_grad_(False)
+        callback.on_training_start(locals(), globals())
+        while self.num_timesteps < total_timesteps:
+            self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
+            episodes, stats, advantages, metrics = self.collect_and_score()
+            metrics.update(self.train(episodes, advantages))
+            metrics.update(stats.as_dict())
+            self.num_timesteps += stats.total_env_steps
+            self.iteration += 1
+            callback.update_locals(locals())
+            if not callback.on_step():
+                break
+            if log_interval and self.iteration % log_interval == 0:
+                self._log(metrics)
+        callback.on_training_end()
+        return self
+
+    def _log(self, metrics: dict[str, float]) -> None:
+        elapsed = max((time.time_ns() - self.start_time) / 1e9, 1e-9)
+        for key, value in metrics.items():
+            self.logger.record(key, value)
+        self.logger.record("time/iterations", self.iteration)
+        self.logger.record("time/fps", int((self.num_timesteps - self._num_timesteps_at_start) / elapsed))
+        self.logger.record("time/total_timesteps", self.num_timesteps)
+        self.logger.dump(step=self.num_timesteps)
+
+    # -------------------------------------------------------------- persistence
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "progress_field", "group_env", "reference_policy", "_demos"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "policy.optimizer", "progress_field"], []
+
+    @classmethod
+    def load(cls, path, env=None, device="auto", **kwargs) -> PFGRPO:  # type: ignore[override]
+        """Load a PF-GRPO run (policy, field with its buffer, counters); ``env`` defaults to the saved env spec."""
+        from stable_baselines3.common.save_util import load_from_zip_file
+
+        data, params, _ = load_from_zip_file(path, device=device)
+        model = cls(
+            data["policy_class"],
+            env if env is not None else data["env_spec"],
+            n_groups=data["n_groups"],
+            group_size=data["group_size"],
+            chunk_size=data["chunk_size"],
+            env_kwargs=data["env_kwargs"],
+            policy_kwargs=data["policy_kwargs"],
+            device=device,
+            _init_setup_model=False,
+        )
+        model.__dict__.update({k: v for k, v in data.items() if k not in ("group_env",)})
+        model.__dict__.update(kwargs)
+        model.progress_field = None
+        model._setup_model()
+        model.set_parameters(params, exact_match=True, device=device)
+        return model

@@ -1,0 +1,313 @@
+"""``pfrl-zoo``: train, collect, enjoy, plot and the whole PF-RL pipeline from the command line.
+
+::
+
+    pfrl-zoo train --algo pf_awr --env pfrl_gym/PointReach-v0 --demos 100 --demo-noise 0.3
+    pfrl-zoo train --algo pf_grpo --env pfrl_gym/PointReach-v0 --pretrained logs/pf_awr/pfrl_gym-PointReach-v0_1
+    pfrl-zoo train --resume logs/ppo/pfrl_gym-PointReach-v0_1
+    pfrl-zoo collect --env pfrl_gym/MetaWorld-reach-v3 -n 50 --noise 0.1
+    pfrl-zoo enjoy --algo pf_awr --env pfrl_gym/PointReach-v0 --video reach.mp4
+    pfrl-zoo plot curves logs/pf_awr/pfrl_gym-PointReach-v0_1 logs/bc/pfrl_gym-PointReach-v0_1 -o curves.png
+    pfrl-zoo plot value logs/pf_awr/pfrl_gym-PointReach-v0_1 --seeds 0 1 2 -o value.png
+    pfrl-zoo pipeline --env pfrl_gym/MetaWorld-reach-v3
+
+User errors (unknown env, algo or hyperparameter, a pretrained model for other spaces, ...)
+print one line, ``pfrl-zoo: error: ...``, and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from rl_zoo3.utils import StoreDict
+
+__all__ = ["build_parser", "main"]
+
+TRACEBACK_VARIABLE = "PFRL_ZOO_TRACEBACK"
+_ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "ppo", "sac")  # checked against the registry by a test
+
+
+def _add_env_kwargs(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--env-kwargs", type=str, nargs="+", action=StoreDict, default={},
+        help="gym.make keyword arguments for the training and evaluation envs, e.g. reward_type:'sparse'",
+    )
+
+
+def _train_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("train", help="train one algorithm on one env (or --resume a run)")
+    parser.add_argument("--algo", type=str, help=f"algorithm: {', '.join(_ALGO_NAMES)}")
+    parser.add_argument("--env", type=str, help="env id, e.g. pfrl_gym/PointReach-v0 or pfrl_gym/MetaWorld-reach-v3")
+    parser.add_argument("-n", "--n-timesteps", type=int, default=-1,
+                        help="override n_timesteps (env steps; gradient steps for pf_awr and bc)")
+    parser.add_argument("-f", "--log-folder", type=str, default="logs", help="log folder")
+    parser.add_argument("--seed", type=int, default=-1, help="random seed (-1: draw one, saved in args.yml)")
+    parser.add_argument("-tb", "--tensorboard-log", type=str, default="",
+                        help="TensorBoard folder (default: the run folder)")
+    parser.add_argument("--eval-freq", type=int, default=25_000,
+                        help="evaluate every n timesteps (<= 0: never); also once at the end")
+    parser.add_argument("--eval-episodes", type=int, default=None,
+                        help="evaluation episodes (default: each Meta-World variation once, else 20)")
+    parser.add_argument("--save-freq", type=int, default=-1, help="checkpoint every n timesteps (<= 0: never)")
+    parser.add_argument("-params", "--hyperparams", type=str, nargs="+", action=StoreDict, default={},
+                        help="override hyperparameters, e.g. learning_rate:0.001 batch_size:128")
+    parser.add_argument("-conf", "--conf-file", type=str, default=None,
+                        help="hyperparameter YAML (default: zoo_configs/<algo>.yml)")
+    _add_env_kwargs(parser)
+    parser.add_argument("-P", "--progress", action="store_true", help="show a progress bar")
+    parser.add_argument("--dataset", type=str, default=None, help="demonstration dataset (Minari path or id)")
+    parser.add_argument("--demos", type=int, default=None, help="collect N scripted-expert demos into the run")
+    parser.add_argument("--demo-noise", type=float, default=None, help="action-noise std of those demos")
+    parser.add_argument("--pretrained", type=str, default=None,
+                        help="pf_grpo/grpo: start from this pf_awr or bc run folder (or its .zip)")
+    parser.add_argument("--resume", nargs="?", const="latest", default=None, metavar="RUN",
+                        help="continue RUN (default: the latest --algo/--env run) from its last checkpoint")
+    parser.add_argument("--device", type=str, default="auto", help="torch device (cpu, cuda, auto)")
+    parser.add_argument("--num-threads", type=int, default=-1, help="torch threads (-1: torch's default)")
+    parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: progress and logs")
+    parser.set_defaults(handler=_train)
+
+
+def _collect_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("collect", help="collect scripted-expert demonstrations as a Minari dataset")
+    parser.add_argument("--env", type=str, required=True, help="env id with a registered scripted expert")
+    parser.add_argument("-n", "--episodes", type=int, default=100, help="episodes to collect")
+    parser.add_argument("--noise", type=float, default=0.0, help="std of the Gaussian action noise")
+    parser.add_argument("--seed", type=int, default=0, help="reset seed of the first episode")
+    parser.add_argument("--path", type=str, default=None, help="dataset folder (default: Minari's root)")
+    parser.add_argument("--dataset-id", type=str, default=None, help="Minari dataset id")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    _add_env_kwargs(parser)
+    parser.set_defaults(handler=_collect)
+
+
+def _run_selection(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--algo", type=str, default=None, help="algorithm of the run")
+    parser.add_argument("--env", type=str, default=None, help="env id of the run")
+    parser.add_argument("-f", "--log-folder", type=str, default="logs", help="log folder")
+    parser.add_argument("--exp-id", type=int, default=0, help="run number k of <Env>_<k> (0: the latest)")
+
+
+def _enjoy_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("enjoy", help="evaluate a run: success rate over N episodes, optional video")
+    parser.add_argument("run", nargs="?", default=None, help="run folder (or select it with --algo/--env)")
+    _run_selection(parser)
+    parser.add_argument("--load", choices=("final", "best", "last-checkpoint"), default="final",
+                        help="which model of the run")
+    parser.add_argument("-n", "--n-episodes", type=int, default=None,
+                        help="episodes (default: each Meta-World variation once, else 20)")
+    parser.add_argument("--stochastic", action="store_true", help="sample actions instead of the mode")
+    parser.add_argument("--video", type=str, default=None, help="write the first episodes to this .mp4")
+    parser.add_argument("--video-episodes", type=int, default=1, help="episodes in the video")
+    parser.set_defaults(handler=_enjoy)
+
+
+def _plot_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("plot", help="learning curves, or the Progress Field's value along episodes")
+    kinds = parser.add_subparsers(dest="kind", required=True)
+    curves = kinds.add_parser("curves", help="learning curves of one or several runs (PNG)")
+    curves.add_argument("runs", nargs="+", help="run folders")
+    curves.add_argument("-o", "--output", type=str, default="curves.png", help="PNG file")
+    curves.add_argument("--key", type=str, default="eval/success_rate",
+                        help="eval/success_rate, eval/mean_reward, train/episode_reward or a progress.csv column")
+    curves.set_defaults(handler=_plot_curves)
+    value = kinds.add_parser("value", help="V(o_t, o_g) along chosen episodes of a PF run (PNG)")
+    value.add_argument("run", help="a pf_awr, bc, pf_grpo or grpo run folder")
+    value.add_argument("-o", "--output", type=str, default="value.png", help="PNG file")
+    value.add_argument("--seeds", type=int, nargs="+", default=None,
+                       help="roll the run's policy out from these reset seeds (default: 3 evaluation seeds)")
+    value.add_argument("--stochastic", action="store_true", help="sample the rollouts' actions")
+    value.add_argument("--dataset", type=str, default=None, help="plot episodes of this dataset instead")
+    value.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2], help="dataset episode indices")
+    value.add_argument("--load", choices=("final", "best", "last-checkpoint"), default="final",
+                       help="which model of the run")
+    value.set_defaults(handler=_plot_value)
+
+
+def _pipeline_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("pipeline", help="the paper's recipe: demos -> PF-AWR -> PF-GRPO")
+    parser.add_argument("--env", type=str, required=True, help="env id with a scripted expert")
+    parser.add_argument("-f", "--log-folder", type=str, default="logs", help="log folder")
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--demos", type=int, default=None, help="expert demos (default: pf_awr config's demos)")
+    parser.add_argument("--demo-noise", type=float, default=None, help="their action noise (default: config)")
+    parser.add_argument("--awr-timesteps", type=int, default=-1, help="PF-AWR gradient steps (default: config)")
+    parser.add_argument("--grpo-timesteps", type=int, default=-1, help="PF-GRPO env steps (default: config)")
+    parser.add_argument("--eval-episodes", type=int, default=None,
+                        help="evaluation episodes per stage (default: each Meta-World variation once, else 20)")
+    parser.add_argument("--online-algo", choices=("pf_grpo", "grpo"), default="pf_grpo", help="online stage")
+    _add_env_kwargs(parser)
+    parser.add_argument("-P", "--progress", action="store_true", help="show progress bars")
+    parser.add_argument("--device", type=str, default="auto", help="torch device")
+    parser.add_argument("--verbose", type=int, default=0, help="1: the stages' training logs too")
+    parser.set_defaults(handler=_pipeline)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pfrl-zoo", description="Progress Field RL in the style of rl-baselines3-zoo."
+    )
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for add in (_train_parser, _collect_parser, _enjoy_parser, _plot_parser, _pipeline_parser):
+        add(subparsers)
+    return parser
+
+
+# ----------------------------------------------------------------------------------- handlers
+
+_RESUME_KEEPS = ("resume", "n_timesteps", "log_folder", "algo", "env", "device", "num_threads", "handler", "command")
+
+
+def _train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pfrl_gym.zoo.errors import ZooError
+    from pfrl_gym.zoo.runs import TrainOptions
+    from pfrl_gym.zoo.train import resume, train
+
+    if args.resume is not None:
+        defaults = vars(parser.parse_args(["train"]))
+        changed = [key for key, value in vars(args).items() if key not in _RESUME_KEEPS and value != defaults[key]]
+        if changed:
+            flags = ", ".join("--" + key.replace("_", "-") for key in changed)
+            raise ZooError(f"--resume continues a run with its saved flags; drop {flags} (only -n may change)")
+        run_dir = _latest_run(args) if args.resume == "latest" else args.resume
+        resume(run_dir, args.n_timesteps)
+        return 0
+    if args.algo is None or args.env is None:
+        raise ZooError("train needs --algo and --env (or --resume RUN)")
+    options = TrainOptions(
+        algo=args.algo,
+        env_id=args.env,
+        n_timesteps=args.n_timesteps,
+        log_folder=args.log_folder,
+        seed=args.seed,
+        tensorboard_log=args.tensorboard_log,
+        eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes,
+        save_freq=args.save_freq,
+        hyperparams=args.hyperparams,
+        conf_file=args.conf_file,
+        env_kwargs=args.env_kwargs,
+        progress=args.progress,
+        dataset=args.dataset,
+        demos=args.demos,
+        demo_noise=args.demo_noise,
+        pretrained=args.pretrained,
+        device=args.device,
+        verbose=args.verbose,
+    )
+    train(options)
+    return 0
+
+
+def _latest_run(args: argparse.Namespace) -> str:
+    """``<log folder>/<algo>/<EnvName>_<k>`` for ``--exp-id k`` (0: the latest)."""
+    from huggingface_sb3 import EnvironmentName
+    from rl_zoo3.utils import get_latest_run_id
+
+    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.envs import check_env_id
+    from pfrl_gym.zoo.errors import ZooError
+
+    if args.algo is None or args.env is None:
+        raise ZooError("name the run: give its folder, or --algo and --env (and --exp-id)")
+    get_algo(args.algo)
+    check_env_id(args.env)
+    log_path = os.path.join(args.log_folder, args.algo)
+    env_name = EnvironmentName(args.env)
+    exp_id = getattr(args, "exp_id", 0) or get_latest_run_id(log_path, env_name)
+    if exp_id == 0:
+        raise ZooError(f"no {args.algo} run on {args.env} in {log_path}; train one first")
+    return os.path.join(log_path, f"{env_name}_{exp_id}")
+
+
+def _collect(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pfrl_gym.zoo.collect import collect
+
+    collect(args.env, args.episodes, args.noise, args.seed, args.path, args.dataset_id, args.env_kwargs, args.overwrite)
+    return 0
+
+
+def _enjoy(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pfrl_gym.zoo.enjoy import enjoy
+
+    result = enjoy(
+        args.run or _latest_run(args),
+        load=args.load,
+        n_episodes=args.n_episodes,
+        deterministic=not args.stochastic,
+        video=args.video,
+        video_episodes=args.video_episodes,
+    )
+    return 0 if result is not None else 1
+
+
+def _plot_curves(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pfrl_gym.zoo.plot import plot_curves
+
+    plot_curves(args.runs, args.output, args.key)
+    return 0
+
+
+def _plot_value(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pfrl_gym.zoo.plot import plot_value
+
+    plot_value(
+        args.run, args.output, seeds=args.seeds, deterministic=not args.stochastic, dataset=args.dataset,
+        episodes=args.episodes, load=args.load,
+    )
+    return 0
+
+
+def _pipeline(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pfrl_gym.zoo.pipeline import PipelineOptions, run_pipeline
+
+    run_pipeline(
+        PipelineOptions(
+            env_id=args.env,
+            log_folder=args.log_folder,
+            seed=args.seed,
+            demos=args.demos,
+            demo_noise=args.demo_noise,
+            awr_timesteps=args.awr_timesteps,
+            grpo_timesteps=args.grpo_timesteps,
+            eval_episodes=args.eval_episodes,
+            online_algo=args.online_algo,
+            env_kwargs=args.env_kwargs,
+            progress=args.progress,
+            device=args.device,
+            verbose=args.verbose,
+        )
+    )
+    return 0
+
+
+def _one_line(error: BaseException) -> str:
+    text = str(error).strip() or type(error).__name__
+    return " ".join(text.split())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pfrl-zoo`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "num_threads", -1) > 0:
+        import torch
+
+        torch.set_num_threads(args.num_threads)
+    from pfrl_gym.zoo.errors import ZooError
+
+    try:
+        return args.handler(args, parser)
+    except (ZooError, ValueError, FileNotFoundError, FileExistsError) as error:
+        if os.environ.get(TRACEBACK_VARIABLE):
+            raise
+        hint = "" if isinstance(error, ZooError) else f" (set {TRACEBACK_VARIABLE}=1 for the traceback)"
+        print(f"pfrl-zoo: error: {_one_line(error)}{hint}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""Success-rate evaluation: one episode per seed, and the callback that logs it during training.
+
+An episode succeeds when any of its steps reports success (``info["is_success"]``, or
+Meta-World's ``info["success"]``), Meta-World's criterion. Seeds come from
+:func:`pfrl_gym.zoo.envs.evaluation_seeds` (each Meta-World variation once).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+
+from pfrl_gym.wrappers.success import read_success
+
+__all__ = ["EVALUATIONS_FILE", "EvalResult", "SuccessEvalCallback", "evaluate", "load_evaluations"]
+
+EVALUATIONS_FILE = "evaluations.npz"
+"""Evaluation history of a run (SB3 EvalCallback's names: timesteps, results, ep_lengths, successes)."""
+
+FrameSink = Callable[[np.ndarray], None]
+
+
+@dataclass
+class EvalResult:
+    """Outcome of one evaluation, one entry per episode.
+
+    :param seeds: reset seeds.
+    :param successes: whether the episode succeeded.
+    :param returns: summed env rewards.
+    :param lengths: env steps (chunks count their executed steps).
+    """
+
+    seeds: np.ndarray
+    successes: np.ndarray
+    returns: np.ndarray
+    lengths: np.ndarray
+
+    @property
+    def success_rate(self) -> float:
+        return float(self.successes.mean())
+
+    def summary(self) -> str:
+        """``success 0.84 (42/50), return 12.3 +/- 2.0, length 121``."""
+        return (
+            f"success {self.success_rate:.2f} ({int(self.successes.sum())}/{len(self.successes)}), "
+            f"return {self.returns.mean():.2f} +/- {self.returns.std():.2f}, length {self.lengths.mean():.0f}"
+        )
+
+
+def evaluate(
+    model: BaseAlgorithm,
+    env: gym.Env,
+    seeds: Sequence[int],
+    deterministic: bool = True,
+    on_frame: FrameSink | None = None,
+) -> EvalResult:
+    """Run ``model`` for one episode per seed (``env.reset(seed=seed)``).
+
+    :param on_frame: called with ``env.render()`` after the reset and after every step
+        (an env made with ``render_mode="rgb_array"``).
+    """
+    successes, returns, lengths = [], [], []
+    for seed in seeds:
+        observation, _ = env.reset(seed=int(seed))
+        if on_frame is not None:
+            on_frame(env.render())
+        success, episode_return, length, done = False, 0.0, 0, False
+        while not done:
+            action, _ = model.predict(observation, deterministic=deterministic)
+            observation, reward, terminated, truncated, info = env.step(action)
+            if on_frame is not None:
+                on_frame(env.render())
+            success = success or read_success(info)
+            episode_return += float(reward)
+            length += int(info.get("chunk_steps", 1))
+            done = terminated or truncated
+        successes.append(success)
+        returns.append(episode_return)
+        lengths.append(length)
+    return EvalResult(
+        np.asarray(seeds, dtype=np.int64),
+        np.asarray(successes, dtype=bool),
+        np.asarray(returns, dtype=np.float64),
+        np.asarray(lengths, dtype=np.int64),
+    )
+
+
+def load_evaluations(run_dir: Path, up_to: int | None = None) -> dict[str, np.ndarray]:
+    """A run's evaluation history (empty arrays if none), optionally only the entries at steps ``<= up_to``."""
+    path = Path(run_dir) / EVALUATIONS_FILE
+    if not path.is_file():
+        return {"timesteps": np.zeros(0, dtype=np.int64)}
+    with np.load(path) as data:
+        history = {key: data[key] for key in data.files}
+    if up_to is not None:
+        keep = history["timesteps"] <= up_to
+        history = {key: value[keep] for key, value in history.items()}
+    return history
+
+
+class SuccessEvalCallback(BaseCallback):
+    """Evaluate every ``eval_freq`` timesteps and at the end of training; log ``eval/success_rate``.
+
+    The schedule follows ``model.num_timesteps`` (not callback calls), so it means the same for
+    algorithms that count env steps per vectorised step, per chunk or per gradient step, and it
+    carries over a resumed run. Each evaluation records ``eval/success_rate``,
+    ``eval/mean_reward`` and ``eval/mean_ep_length``, appends to ``evaluations.npz`` and keeps
+    the best model (by success rate, then mean return) as ``best_model.zip``.
+
+    :param eval_env: the evaluation env (same kwargs and wrappers as training).
+    :param seeds: reset seeds of the evaluation episodes.
+    :param eval_freq: timesteps between evaluations.
+    :param run_dir: where ``evaluations.npz`` and ``best_model.zip`` go.
+    :param deterministic: deterministic actions (Meta-World's protocol).
+    :param history: a resumed run's earlier evaluations (:func:`load_evaluations`).
+    """
+
+    def __init__(
+        self,
+        eval_env: gym.Env,
+        seeds: Sequence[int],
+        eval_freq: int,
+        run_dir: Path,
+        deterministic: bool = True,
+        history: dict[str, np.ndarray] | None = None,
+        verbose: int = 1,
+    ):
+        super().__init__(verbose)
+        if eval_freq < 1:
+            raise ValueError(f"eval_freq must be >= 1 timestep, got {eval_freq}")
+        self.eval_env = eval_env
+        self.seeds = list(seeds)
+        self.eval_freq = int(eval_freq)
+        self.run_dir = Path(run_dir)
+        self.deterministic = deterministic
+        self._history: dict[str, list[Any]] = {"timesteps": [], "results": [], "ep_lengths": [], "successes": []}
+        if history is not None and len(history["timesteps"]):
+            for key in self._history:
+                self._history[key] = list(history[key])
+        self.last_result: EvalResult | None = None
+        self._next_eval = 0
+
+    @property
+    def best_score(self) -> tuple[float, float]:
+        if not self._history["timesteps"]:
+            return (-np.inf, -np.inf)
+        scores = [(float(np.mean(s)), float(np.mean(r))) for s, r in zip(self._history["successes"],
+                                                                        self._history["results"], strict=True)]
+        return max(scores)
+
+    def _on_training_start(self) -> None:
+        self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next_eval:
+            self.evaluate_now()
+            self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        return True
+
+    def _on_training_end(self) -> None:
+        evaluated = self._history["timesteps"]
+        if not evaluated or evaluated[-1] != self.num_timesteps:
+            self.evaluate_now()
+
+    def evaluate_now(self) -> EvalResult:
+        """Evaluate the current model now, log, save the history and maybe the best model."""
+        best_before = self.best_score
+        result = evaluate(self.model, self.eval_env, self.seeds, self.deterministic)
+        self.last_result = result
+        for key, value in (
+            ("timesteps", self.num_timesteps),
+            ("results", result.returns),
+            ("ep_lengths", result.lengths),
+            ("successes", result.successes),
+        ):
+            self._history[key].append(value)
+        np.savez(self.run_dir / EVALUATIONS_FILE, **{key: np.asarray(v) for key, v in self._history.items()})
+        if (result.success_rate, float(result.returns.mean())) > best_before:
+            self.model.save(self.run_dir / "best_model.zip")
+        self.logger.record("eval/success_rate", result.success_rate)
+        self.logger.record("eval/mean_reward", float(result.returns.mean()))
+        self.logger.record("eval/mean_ep_length", float(result.lengths.mean()))
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(self.num_timesteps)
+        if self.verbose:
+            print(f"eval at {self.num_timesteps} timesteps: {result.summary()}", flush=True)
+        return result

@@ -1,0 +1,281 @@
+"""``pfrl-zoo train``: one run of one algorithm on one env, new or resumed.
+
+This is a thin loop of its own rather than rl-zoo's ``ExperimentManager``, because the
+manager cannot do what these runs need: it gives its eval env only the command-line env
+kwargs (not the config's), evaluates on SB3's unseeded resets (not each Meta-World
+variation once), restarts the step count when continuing a run (``-i`` makes a new
+folder and ``reset_num_timesteps=True``), has no notion of a dataset, and builds every
+algorithm from a VecEnv (PF-GRPO builds its own group envs from an id). What fits is
+kept: rl-zoo's flags, config format, run-folder layout and names, and its algorithm
+table, into which :func:`pfrl_gym.zoo.algos.register_with_rl_zoo` adds the PF algorithms.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.utils import set_random_seed
+
+from pfrl_gym.data.demos import collect_demos, dataset_summary
+from pfrl_gym.zoo.algos import AlgoSpec, get_algo
+from pfrl_gym.zoo.checkpoints import CheckpointCallback, latest_checkpoint, make_run_logger, restore_logs
+from pfrl_gym.zoo.config import RunConfig, model_kwargs, resolve_config
+from pfrl_gym.zoo.envs import EnvSetup, check_env_id, evaluation_seeds, make_training_env
+from pfrl_gym.zoo.errors import ZooError
+from pfrl_gym.zoo.evaluation import EvalResult, SuccessEvalCallback, load_evaluations
+from pfrl_gym.zoo.runs import Run, TrainOptions, new_run
+
+__all__ = ["TrainResult", "env_setup", "resume", "train"]
+
+
+@dataclass
+class TrainResult:
+    """A finished (or interrupted) run: its folder, the trained model and its last evaluation."""
+
+    run: Run
+    model: BaseAlgorithm
+    last_eval: EvalResult | None
+
+
+def env_setup(spec: AlgoSpec, env_id: str, config: RunConfig) -> EnvSetup:
+    """The env ``spec``'s policy acts in (chunked or raw), with the run's env kwargs."""
+    return EnvSetup(env_id, dict(config.env_kwargs), config.chunk_size if spec.chunked else None)
+
+
+def _print(options: TrainOptions, message: str) -> None:
+    if options.verbose >= 1:
+        print(message, flush=True)
+
+
+# ----------------------------------------------------------------------------------- datasets
+
+
+def _dataset(spec: AlgoSpec, options: TrainOptions, config: RunConfig, run: Run) -> str | None:
+    """The demonstration dataset of the run: ``--dataset``, or ``--demos``/``demos`` collected into the run."""
+    if not spec.takes_dataset:
+        if options.dataset is not None or options.demos is not None:
+            raise ZooError(f"--algo {spec.name} learns from the env only; drop --dataset/--demos")
+        return None
+    if options.dataset is not None:
+        summary = dataset_summary(options.dataset)
+        if summary["env_id"] is not None and summary["env_id"] != options.env_id:
+            raise ZooError(
+                f"dataset {options.dataset} was collected on {summary['env_id']}, but this run trains on "
+                f"{options.env_id}; collect one with `pfrl-zoo collect --env {options.env_id}`"
+            )
+        path = options.dataset
+    else:
+        n_demos = options.demos if options.demos is not None else config.demos
+        if n_demos is None:
+            if spec.offline:
+                raise ZooError(
+                    f"--algo {spec.name} learns from demonstrations: pass --dataset PATH or --demos N "
+                    "(or set demos: N in its config)"
+                )
+            return None
+        noise = options.demo_noise if options.demo_noise is not None else config.demo_noise
+        _print(options, f"collecting {n_demos} expert demos (noise {noise:g}) into {run.demos_path}")
+        path = str(
+            collect_demos(
+                options.env_id,
+                n_demos,
+                noise=noise,
+                seed=options.seed,
+                path=run.demos_path,
+                env_kwargs=config.env_kwargs,
+                overwrite=True,
+            )
+        )
+        summary = dataset_summary(path)
+    _print(
+        options,
+        f"dataset {path}: {summary['episodes']} episodes, {summary['steps']} steps, "
+        f"expert success {summary['success_rate']:.2f} (noise {summary['noise']})",
+    )
+    return path
+
+
+# --------------------------------------------------------------------------------- pretrained
+
+
+def describe_space(space: spaces.Space) -> str:
+    """Shapes of a space, short enough for a one-line message."""
+    if isinstance(space, spaces.Dict):
+        return "{" + ", ".join(f"{key}: {describe_space(sub)}" for key, sub in space.spaces.items()) + "}"
+    if isinstance(space, spaces.Box):
+        return f"Box{tuple(space.shape)}"
+    return str(space)
+
+
+def _pretrained_model_path(spec: AlgoSpec, pretrained: str) -> Path:
+    """The model file of ``--pretrained`` (a run folder or a .zip), checked to come from an allowed algo."""
+    if not spec.pretrained_from:
+        raise ZooError(f"--algo {spec.name} does not start from a pretrained run; drop --pretrained")
+    path = Path(pretrained)
+    if not path.exists():
+        raise ZooError(f"--pretrained {pretrained}: no such file or run folder")
+    run_dir = path if path.is_dir() else path.parent
+    try:
+        source = Run.load(run_dir)
+    except ZooError:
+        if path.is_dir():
+            raise
+        source = None
+    if source is not None and source.options.algo not in spec.pretrained_from:
+        raise ZooError(
+            f"--pretrained {pretrained} is a {source.options.algo} run; {spec.name} starts from a "
+            f"{' or '.join(spec.pretrained_from)} run"
+        )
+    return source.model_file("final") if path.is_dir() and source is not None else path
+
+
+def check_model_spaces(model_path: Path, env: Any, what: str) -> None:
+    """:class:`ZooError` unless the saved model's spaces are ``env``'s."""
+    try:
+        data, _, _ = load_from_zip_file(model_path, device="cpu")
+    except (ValueError, OSError, KeyError) as error:
+        raise ZooError(f"{model_path} is not a readable SB3 model ({error})") from error
+    for name in ("observation_space", "action_space"):
+        saved, wanted = data.get(name), getattr(env, name)
+        if saved != wanted:
+            raise ZooError(
+                f"{what} {model_path} has {name.replace('_', ' ')} {describe_space(saved)}, but the env gives "
+                f"{describe_space(wanted)}; train it on the same env (and chunk_size)"
+            )
+
+
+# ----------------------------------------------------------------------------------- training
+
+
+def _callbacks(
+    options: TrainOptions, run: Run, setup: EnvSetup, resume_step: int | None
+) -> tuple[list[BaseCallback], SuccessEvalCallback | None]:
+    """Evaluation first, then checkpoints: a checkpoint at an evaluation step includes that evaluation."""
+    callbacks: list[BaseCallback] = []
+    eval_callback = None
+    if options.eval_freq > 0:
+        eval_env = setup.make()
+        history = load_evaluations(run.path) if resume_step is not None else None
+        eval_callback = SuccessEvalCallback(
+            eval_env,
+            evaluation_seeds(eval_env, options.eval_episodes),
+            options.eval_freq,
+            run.path,
+            history=history,
+            verbose=options.verbose,
+        )
+        callbacks.append(eval_callback)
+    if options.save_freq > 0:
+        callbacks.append(CheckpointCallback(run.path, options.save_freq, verbose=options.verbose))
+    return callbacks, eval_callback
+
+
+def _tensorboard_dir(options: TrainOptions, run: Run) -> Path:
+    if not options.tensorboard_log:
+        return run.path
+    return Path(options.tensorboard_log) / options.algo / run.path.name
+
+
+def _learn(
+    model: BaseAlgorithm, spec: AlgoSpec, options: TrainOptions, run: Run, setup: EnvSetup, resume_step: int | None
+) -> TrainResult:
+    total = run.config.n_timesteps
+    model.set_logger(make_run_logger(run.path, _tensorboard_dir(options, run), options.verbose, resume_step))
+    callbacks, eval_callback = _callbacks(options, run, setup, resume_step)
+    remaining = total - (resume_step or 0)
+    _print(options, f"training {spec.name} on {options.env_id} for {remaining} {spec.timestep_unit} -> {run.path}")
+    try:
+        model.learn(
+            remaining,
+            callback=CallbackList(callbacks),
+            progress_bar=options.progress,
+            reset_num_timesteps=resume_step is None,
+        )
+    except KeyboardInterrupt:
+        _print(options, f"interrupted at {model.num_timesteps} {spec.timestep_unit}; saving the model")
+    finally:
+        if model.get_env() is not None:
+            model.get_env().close()
+    model.save(run.model_path)
+    _print(options, f"saved {run.model_path} ({model.num_timesteps} {spec.timestep_unit})")
+    return TrainResult(run, model, eval_callback.last_result if eval_callback is not None else None)
+
+
+def _seeded(options: TrainOptions) -> TrainOptions:
+    if options.seed < 0:
+        options.seed = int(np.random.randint(2**31 - 1))
+    set_random_seed(options.seed)
+    return options
+
+
+def train(options: TrainOptions) -> TrainResult:
+    """Train a new run: resolve the config, make the run folder, the dataset, the env and the model, learn."""
+    spec = get_algo(options.algo)
+    check_env_id(options.env_id)
+    config = resolve_config(
+        spec, options.env_id, options.conf_file, options.hyperparams, options.env_kwargs, options.n_timesteps
+    )
+    kwargs = model_kwargs(spec, config)
+    pretrained = _pretrained_model_path(spec, options.pretrained) if options.pretrained is not None else None
+    setup = env_setup(spec, options.env_id, config)
+    if pretrained is not None:
+        probe = setup.make()
+        check_model_spaces(pretrained, probe, "--pretrained")
+        probe.close()
+    options = _seeded(options)
+    run = new_run(options, config)
+    dataset = _dataset(spec, options, config, run)
+    if dataset is not None:
+        kwargs["dataset"] = dataset
+    env = make_training_env(spec, setup, config.n_envs, options.seed, run.path)
+    common = {"seed": options.seed, "verbose": options.verbose, "device": options.device, "tensorboard_log": None}
+    algo_class = spec.algo_class
+    if pretrained is not None:
+        _print(options, f"starting from {pretrained}")
+        model = algo_class.from_pretrained(pretrained, env, **common, **kwargs)
+    else:
+        model = algo_class(env=env, **common, **kwargs)
+    return _learn(model, spec, options, run, setup, resume_step=None)
+
+
+def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainResult:
+    """Continue a run from its last complete checkpoint with its saved config and flags.
+
+    :param n_timesteps: a new total budget (default: the run's).
+    """
+    run = Run.load(run_dir)
+    spec = get_algo(run.options.algo)
+    checkpoint = latest_checkpoint(run.path)
+    if checkpoint is None:
+        raise ZooError(f"{run.path} has no complete checkpoint to resume from (it needs --save-freq)")
+    if n_timesteps is not None and n_timesteps > 0:
+        run.config.n_timesteps = int(n_timesteps)
+        run.save_metadata()
+    if checkpoint.num_timesteps >= run.config.n_timesteps:
+        raise ZooError(
+            f"the last checkpoint of {run.path} is at {checkpoint.num_timesteps} {spec.timestep_unit}, the run's "
+            f"budget is {run.config.n_timesteps}; pass a larger -n to train on"
+        )
+    options = run.options
+    set_random_seed(options.seed + checkpoint.num_timesteps)
+    restore_logs(checkpoint)
+    setup = env_setup(spec, options.env_id, run.config)
+    env = make_training_env(spec, setup, run.config.n_envs, options.seed, run.path, resume=True)
+    _print(options, f"resuming {run.path} from {checkpoint.model_path.name}")
+    model = spec.algo_class.load(checkpoint.model_path, env=env, device=options.device)
+    if checkpoint.replay_buffer_path.is_file():
+        model.load_replay_buffer(checkpoint.replay_buffer_path)
+    if model.num_timesteps != checkpoint.num_timesteps:
+        raise ZooError(
+            f"{checkpoint.model_path} holds {model.num_timesteps} timesteps, its record says "
+            f"{checkpoint.num_timesteps}; the checkpoint is inconsistent, resume from an earlier one"
+        )
+    return _learn(model, spec, options, run, setup, resume_step=checkpoint.num_timesteps)
