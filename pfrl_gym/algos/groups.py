@@ -21,6 +21,10 @@ Speed. Rollouts dominate PF-GRPO's wall time on CPU, so the per-step work
 besides ``env.step`` is array writes into preallocated buffers: observations of
 all envs live in one batch buffer, one ``policy_fn`` call serves all active envs,
 and episode arrays are cut from ``(num_envs, max_T + 1, ...)`` storage at the end.
+Member envs run in this process: stepping them in 2 worker processes was measured
+(``collect_episodes`` end to end, Meta-World reach, 4 x 8 envs) and not adopted, as
+on the shared 2-core machine it gave 0.8-1.1x the in-process speed (pickling and
+pipe round trips eat the second core) and 0.4-0.8x on PointReach.
 """
 
 from __future__ import annotations

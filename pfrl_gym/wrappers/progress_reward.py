@@ -77,7 +77,8 @@ class ProgressShaper:
     :param gradient_steps: field updates per update round.
     :param batch_size: field batch size.
     :param learning_starts: finished episodes before the first update round.
-    :param field_kwargs: keyword arguments of a field created here.
+    :param field_kwargs: keyword arguments of a field created here (``hidden_dim`` defaults to 256
+        here, not the paper's 512: the head runs at every env step).
     """
 
     def __init__(
@@ -118,6 +119,9 @@ class ProgressShaper:
         self.update_every, self.gradient_steps = update_every, gradient_steps
         self.batch_size, self.learning_starts = batch_size, learning_starts
         self.field_kwargs = dict(field_kwargs or {})
+        # raw observations are low-dimensional: a 256-wide head costs a quarter of the paper's
+        # 512 per step, which is most of the wrapper's overhead (benchmarks/wrapper_overhead.md)
+        self.field_kwargs.setdefault("hidden_dim", 256)
         if self.goal_env:
             self.field_kwargs.setdefault("losses", ("td", "step", "sub"))
         self.episodes: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
@@ -134,15 +138,19 @@ class ProgressShaper:
             return np.asarray(obs["achieved_goal"], np.float32).ravel()
         return spaces.flatten(self.observation_space, obs).astype(np.float32)
 
-    def _state_features(self, obs: Any, env_index: int) -> np.ndarray:
-        vector = np.asarray(self.features(obs), dtype=np.float32).ravel()
-        if not np.isfinite(vector).all():
+    def _state_features(self, observations: list[Any], env_indices: np.ndarray) -> np.ndarray:
+        """``(n, F)`` float32 features of one observation per listed env, checked for NaN/inf."""
+        if self.features == self._default_features and isinstance(self.observation_space, spaces.Box):
+            states = np.asarray(observations, dtype=np.float32).reshape(len(observations), -1)
+        else:
+            states = np.stack([np.asarray(self.features(obs), dtype=np.float32).ravel() for obs in observations])
+        if not np.isfinite(states).all():
+            row, column = np.argwhere(~np.isfinite(states))[0]
             raise ValueError(
-                f"observation of env {env_index} at step {self.steps} contains NaN or inf "
-                f"(first bad entry at feature index {int(np.flatnonzero(~np.isfinite(vector))[0])}); "
-                "the env or the features= callable produced it"
+                f"observation of env {int(env_indices[row])} at step {self.steps} contains NaN or inf "
+                f"(first bad entry at feature index {int(column)}); the env or the features= callable produced it"
             )
-        return vector
+        return states
 
     def _ensure_field(self, feature_dim: int) -> ProgressField:
         if self.field is None:
@@ -170,9 +178,7 @@ class ProgressShaper:
     # --------------------------------------------------------------- lifecycle
     def on_reset(self, observations: list[Any], env_indices: np.ndarray) -> list[dict[str, Any]]:
         """Start new episodes for ``env_indices``; returns the info entries to add."""
-        states = np.stack(
-            [self._state_features(o, i) for o, i in zip(observations, env_indices, strict=True)]
-        )
+        states = self._state_features(observations, env_indices)
         for obs, i, state in zip(observations, env_indices, states, strict=True):
             self.episodes[i] = [state]
             if self.goal_env:
@@ -197,7 +203,7 @@ class ProgressShaper:
         """
         successes = [read_success(info, self.success_key) for info in infos]
         env_indices = np.arange(self.n_envs)
-        states = np.stack([self._state_features(o, i) for i, o in enumerate(next_observations)])
+        states = self._state_features(next_observations, env_indices)
         next_values, next_ready = self._values(states, env_indices)
         ready = self.ready & next_ready
         advantages = np.where(ready, -1.0 + next_values - self.values, 0.0).astype(np.float32)

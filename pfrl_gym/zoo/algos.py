@@ -42,8 +42,8 @@ class AlgoSpec:
     :param offline: learns from a demonstration dataset only; ``learn`` timesteps are gradient steps.
     :param pretrained_from: algorithms whose runs ``--pretrained`` may start this one from
         (through ``Class.from_pretrained(path, env, **kwargs)``).
-    :param takes_dataset: the constructor has a ``dataset`` argument (offline algorithms need it;
-        others use it when one is given).
+    :param dataset_arg: the constructor argument that takes a demonstration dataset (offline
+        algorithms need one; others use one when given); ``None``: the algorithm takes none.
     """
 
     name: str
@@ -54,7 +54,7 @@ class AlgoSpec:
     env_input: EnvInput = "vec_env"
     offline: bool = False
     pretrained_from: tuple[str, ...] = ()
-    takes_dataset: bool = False
+    dataset_arg: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fixed", MappingProxyType(dict(self.fixed)))
@@ -73,6 +73,10 @@ class AlgoSpec:
         return getattr(module, class_name)
 
     @property
+    def takes_dataset(self) -> bool:
+        return self.dataset_arg is not None
+
+    @property
     def timestep_unit(self) -> str:
         """What one ``learn`` timestep is (for messages and ``--help``)."""
         return "gradient steps" if self.offline else "env steps"
@@ -88,7 +92,7 @@ ALGORITHMS: dict[str, AlgoSpec] = {
             chunked=True,
             env_input="env_id",
             pretrained_from=("pf_awr", "bc"),
-            takes_dataset=True,
+            dataset_arg="demos",
         ),
         AlgoSpec(
             "grpo",
@@ -98,7 +102,7 @@ ALGORITHMS: dict[str, AlgoSpec] = {
             chunked=True,
             env_input="env_id",
             pretrained_from=("pf_awr", "bc"),
-            takes_dataset=True,
+            dataset_arg="demos",
         ),
         AlgoSpec(
             "pf_awr",
@@ -106,7 +110,7 @@ ALGORITHMS: dict[str, AlgoSpec] = {
             "PF-AWR: offline advantage-weighted imitation with the Progress Field (eq. offline_awbc)",
             chunked=True,
             offline=True,
-            takes_dataset=True,
+            dataset_arg="dataset",
         ),
         AlgoSpec(
             "bc",
@@ -115,7 +119,7 @@ ALGORITHMS: dict[str, AlgoSpec] = {
             fixed={"beta": None},
             chunked=True,
             offline=True,
-            takes_dataset=True,
+            dataset_arg="dataset",
         ),
         AlgoSpec("ppo", "stable_baselines3:PPO", "Stable-Baselines3 PPO on the raw env"),
         AlgoSpec("sac", "stable_baselines3:SAC", "Stable-Baselines3 SAC on the raw env"),

@@ -32,7 +32,7 @@ def collect(
         noise=noise,
         seed=seed,
         dataset_id=dataset_id,
-        path=path,
+        path=None if path is None else Path(path).resolve(),  # minari mis-joins relative paths
         env_kwargs=env_kwargs,
         overwrite=overwrite,
     )

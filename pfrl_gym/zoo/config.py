@@ -46,19 +46,20 @@ ZOO_KEYS: dict[str, str] = {
     "n_envs": "parallel training envs (algorithms that take a VecEnv)",
     "env_kwargs": "keyword arguments of gym.make, for the training AND the evaluation envs",
     "chunk_size": "H, env steps per action chunk (chunked algorithms)",
-    "demos": "expert episodes to collect when no --dataset is given (algorithms with a dataset)",
+    "n_demos": "expert episodes to collect when neither --dataset nor --demos is given (algorithms with a dataset)",
     "demo_noise": "std of the expert's Gaussian action noise for those demos",
 }
 
 # set by the command line, never by a config
-_RESERVED = ("self", "env", "dataset", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model")
+_RESERVED = ("self", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model")
 _RESERVED_FLAGS = {
     "tensorboard_log": "--tensorboard-log",
     "verbose": "--verbose",
     "seed": "--seed",
     "device": "--device",
-    "dataset": "--dataset",
 }
+# constructor arguments the command line derives from the zoo keys (algorithms that build their own envs)
+_ENV_ARGS = ("chunk_size", "env_kwargs")
 _SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 _DEFAULT_KEY = "default"
 
@@ -96,7 +97,7 @@ class RunConfig:
     :param n_envs: training envs.
     :param env_kwargs: ``gym.make`` keyword arguments of the training and evaluation envs.
     :param chunk_size: ``H`` of chunked algorithms, ``None`` for the raw env.
-    :param demos: expert episodes to collect when no dataset is given.
+    :param n_demos: expert episodes to collect when no dataset is given.
     :param demo_noise: their action noise.
     :param source: ``<file>:<entry>`` the values came from.
     """
@@ -106,7 +107,7 @@ class RunConfig:
     n_envs: int = 1
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     chunk_size: int | None = None
-    demos: int | None = None
+    n_demos: int | None = None
     demo_noise: float = 0.0
     source: str = ""
 
@@ -127,10 +128,11 @@ def constructor_keys(spec: AlgoSpec) -> tuple[list[str], bool]:
     """Names a config may set for ``spec``'s constructor, and whether it also takes ``**kwargs``."""
     parameters = inspect.signature(spec.algo_class.__init__).parameters
     open_ended = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+    set_by_cli = {*_RESERVED, *_ENV_ARGS, *spec.fixed, spec.dataset_arg}
     names = [
         name
         for name, p in parameters.items()
-        if name not in _RESERVED and name not in spec.fixed and p.kind is not inspect.Parameter.VAR_KEYWORD
+        if name not in set_by_cli and p.kind is not inspect.Parameter.VAR_KEYWORD
     ]
     return names, open_ended
 
@@ -142,7 +144,7 @@ def _allowed_zoo_keys(spec: AlgoSpec) -> list[str]:
     if spec.chunked:
         keys.append("chunk_size")
     if spec.takes_dataset:
-        keys += ["demos", "demo_noise"]
+        keys += ["n_demos", "demo_noise"]
     return keys
 
 
@@ -157,6 +159,8 @@ def _check_keys(spec: AlgoSpec, entry: Mapping[str, Any], where: str) -> None:
             )
         if key in _RESERVED_FLAGS:
             raise ZooError(f"hyperparameter {key!r} ({where}) is set on the command line: use {_RESERVED_FLAGS[key]}")
+        if key == spec.dataset_arg:
+            raise ZooError(f"hyperparameter {key!r} ({where}) is set on the command line: use --dataset or --demos")
         if key in ZOO_KEYS and key not in zoo_keys:
             raise ZooError(f"hyperparameter {key!r} ({where}) does not apply to --algo {spec.name}; remove it")
         if key not in names and key not in zoo_keys and not open_ended:
@@ -217,7 +221,7 @@ def resolve_config(
     n_timesteps_value = _positive_int(entry.pop("n_timesteps"), "n_timesteps", where)
     n_envs = _positive_int(entry.pop("n_envs", 1), "n_envs", where)
     chunk_size = entry.pop("chunk_size", 1 if spec.chunked else None)
-    demos = entry.pop("demos", None)
+    n_demos = entry.pop("n_demos", None)
     demo_noise = float(entry.pop("demo_noise", 0.0))
     return RunConfig(
         hyperparams=_plain(entry),
@@ -225,7 +229,7 @@ def resolve_config(
         n_envs=n_envs,
         env_kwargs=_plain(merged_env_kwargs),
         chunk_size=None if chunk_size is None else _positive_int(chunk_size, "chunk_size", where),
-        demos=None if demos is None else _positive_int(demos, "demos", where),
+        n_demos=None if n_demos is None else _positive_int(n_demos, "n_demos", where),
         demo_noise=demo_noise,
         source=f"{path}:{key}",
     )

@@ -18,8 +18,8 @@ import gymnasium as gym
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv
 
-from pfrl_gym.algos.groups import make_member_env
 from pfrl_gym.envs.metaworld import task_variations
+from pfrl_gym.wrappers import ActionChunkWrapper, InstructionWrapper
 from pfrl_gym.zoo.algos import AlgoSpec
 from pfrl_gym.zoo.errors import ZooError
 
@@ -68,31 +68,33 @@ class EnvSetup:
         if render_mode is not None:
             kwargs["render_mode"] = render_mode
         try:
-            if self.chunk_size is None:
-                return gym.make(self.env_id, **kwargs)
-            return make_member_env(self.env_id, kwargs, self.chunk_size)
+            env = gym.make(self.env_id, **kwargs)
         except TypeError as error:
             raise ZooError(f"cannot make {self.env_id} with env kwargs {kwargs}: {error}; fix --env-kwargs") from error
+        if self.chunk_size is None:
+            return env
+        return ActionChunkWrapper(InstructionWrapper(env), self.chunk_size)
 
 
 def make_training_env(
     spec: AlgoSpec, setup: EnvSetup, n_envs: int, seed: int, monitor_dir: Path, resume: bool = False
-) -> VecEnv | str:
-    """What ``spec``'s constructor takes as ``env``.
+) -> tuple[VecEnv | str, dict[str, Any]]:
+    """What ``spec``'s constructor takes as ``env``, and the env arguments it takes besides.
 
     ``"vec_env"`` algorithms get ``n_envs`` copies in a DummyVecEnv, each in a ``Monitor``
     writing ``<monitor_dir>/<rank>.monitor.csv`` (appended to on ``resume``); ``"env_id"``
-    algorithms get the id and build their own rollout envs.
+    algorithms get the id, with ``chunk_size`` and ``env_kwargs`` to build their own rollout envs.
     """
     if spec.env_input == "env_id":
-        return setup.env_id
-    return make_vec_env(
+        return setup.env_id, {"chunk_size": setup.chunk_size or 1, "env_kwargs": dict(setup.env_kwargs)}
+    vec_env = make_vec_env(
         functools.partial(_make_env, setup),
         n_envs=n_envs,
         seed=seed,
         monitor_dir=str(monitor_dir),
         monitor_kwargs={"override_existing": not resume},
     )
+    return vec_env, {}
 
 
 def _make_env(setup: EnvSetup, **_: Any) -> gym.Env:

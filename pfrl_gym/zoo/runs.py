@@ -141,8 +141,8 @@ class Run:
             raise ZooError(f"no {which} model in {self.path} ({path.name}); {hint}")
         return path
 
-    def save_metadata(self) -> None:
-        """Write ``config.yml``, ``args.yml`` and ``command.txt``."""
+    def save_metadata(self, resumed: bool = False) -> None:
+        """Write ``config.yml``, ``args.yml`` and ``command.txt`` (a resumed run appends its command)."""
         self.params_dir.mkdir(parents=True, exist_ok=True)
         try:
             (self.params_dir / CONFIG_FILE).write_text(yaml.safe_dump(self.config.to_dict(), sort_keys=True))
@@ -150,7 +150,8 @@ class Run:
         except yaml.representer.RepresenterError as error:
             raise ZooError(f"a hyperparameter value cannot be saved as YAML ({error}); use numbers, strings, lists")
         command = " ".join(getattr(sys, "orig_argv", [sys.executable, *sys.argv]))
-        (self.params_dir / COMMAND_FILE).write_text(command + "\n")
+        with (self.params_dir / COMMAND_FILE).open("a" if resumed else "w") as file:
+            file.write(command + "\n")
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Run:

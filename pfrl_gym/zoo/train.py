@@ -73,12 +73,12 @@ def _dataset(spec: AlgoSpec, options: TrainOptions, config: RunConfig, run: Run)
             )
         path = options.dataset
     else:
-        n_demos = options.demos if options.demos is not None else config.demos
+        n_demos = options.demos if options.demos is not None else config.n_demos
         if n_demos is None:
             if spec.offline:
                 raise ZooError(
                     f"--algo {spec.name} learns from demonstrations: pass --dataset PATH or --demos N "
-                    "(or set demos: N in its config)"
+                    "(or set n_demos: N in its config)"
                 )
             return None
         noise = options.demo_noise if options.demo_noise is not None else config.demo_noise
@@ -89,7 +89,7 @@ def _dataset(spec: AlgoSpec, options: TrainOptions, config: RunConfig, run: Run)
                 n_demos,
                 noise=noise,
                 seed=options.seed,
-                path=run.demos_path,
+                path=run.demos_path.resolve(),  # minari mis-joins relative paths
                 env_kwargs=config.env_kwargs,
                 overwrite=True,
             )
@@ -115,16 +115,15 @@ def describe_space(space: spaces.Space) -> str:
     return str(space)
 
 
-def _pretrained_model_path(spec: AlgoSpec, pretrained: str) -> Path:
-    """The model file of ``--pretrained`` (a run folder or a .zip), checked to come from an allowed algo."""
+def _pretrained_source(spec: AlgoSpec, pretrained: str) -> tuple[Path, Run | None]:
+    """The model file of ``--pretrained`` (a run folder or a .zip) and its run, checked to be an allowed algo."""
     if not spec.pretrained_from:
         raise ZooError(f"--algo {spec.name} does not start from a pretrained run; drop --pretrained")
     path = Path(pretrained)
     if not path.exists():
         raise ZooError(f"--pretrained {pretrained}: no such file or run folder")
-    run_dir = path if path.is_dir() else path.parent
     try:
-        source = Run.load(run_dir)
+        source = Run.load(path if path.is_dir() else path.parent)
     except ZooError:
         if path.is_dir():
             raise
@@ -134,7 +133,7 @@ def _pretrained_model_path(spec: AlgoSpec, pretrained: str) -> Path:
             f"--pretrained {pretrained} is a {source.options.algo} run; {spec.name} starts from a "
             f"{' or '.join(spec.pretrained_from)} run"
         )
-    return source.model_file("final") if path.is_dir() and source is not None else path
+    return (source.model_file("final") if path.is_dir() else path), source
 
 
 def check_model_spaces(model_path: Path, env: Any, what: str) -> None:
@@ -217,32 +216,37 @@ def _seeded(options: TrainOptions) -> TrainOptions:
 
 
 def train(options: TrainOptions) -> TrainResult:
-    """Train a new run: resolve the config, make the run folder, the dataset, the env and the model, learn."""
+    """Train a new run: resolve the config, make the run folder, the dataset, the env and the model, learn.
+
+    A ``--pretrained`` pfrl-zoo run passes on its ``chunk_size`` unless ``-params`` sets one.
+    """
     spec = get_algo(options.algo)
     check_env_id(options.env_id)
     config = resolve_config(
         spec, options.env_id, options.conf_file, options.hyperparams, options.env_kwargs, options.n_timesteps
     )
-    kwargs = model_kwargs(spec, config)
-    pretrained = _pretrained_model_path(spec, options.pretrained) if options.pretrained is not None else None
-    setup = env_setup(spec, options.env_id, config)
-    if pretrained is not None:
-        probe = setup.make()
+    pretrained, source = None, None
+    if options.pretrained is not None:
+        pretrained, source = _pretrained_source(spec, options.pretrained)
+        if source is not None and "chunk_size" not in options.hyperparams:
+            config.chunk_size = source.config.chunk_size
+        probe = env_setup(spec, options.env_id, config).make()
         check_model_spaces(pretrained, probe, "--pretrained")
         probe.close()
+    kwargs = model_kwargs(spec, config)
+    setup = env_setup(spec, options.env_id, config)
     options = _seeded(options)
     run = new_run(options, config)
     dataset = _dataset(spec, options, config, run)
     if dataset is not None:
-        kwargs["dataset"] = dataset
-    env = make_training_env(spec, setup, config.n_envs, options.seed, run.path)
-    common = {"seed": options.seed, "verbose": options.verbose, "device": options.device, "tensorboard_log": None}
-    algo_class = spec.algo_class
+        kwargs[spec.dataset_arg] = dataset
+    env, env_arguments = make_training_env(spec, setup, config.n_envs, options.seed, run.path)
+    kwargs.update(env_arguments, seed=options.seed, verbose=options.verbose, device=options.device)
     if pretrained is not None:
         _print(options, f"starting from {pretrained}")
-        model = algo_class.from_pretrained(pretrained, env, **common, **kwargs)
+        model = spec.algo_class.from_pretrained(pretrained, env, **kwargs)
     else:
-        model = algo_class(env=env, **common, **kwargs)
+        model = spec.algo_class(env=env, **kwargs)
     return _learn(model, spec, options, run, setup, resume_step=None)
 
 
@@ -258,7 +262,7 @@ def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainR
         raise ZooError(f"{run.path} has no complete checkpoint to resume from (it needs --save-freq)")
     if n_timesteps is not None and n_timesteps > 0:
         run.config.n_timesteps = int(n_timesteps)
-        run.save_metadata()
+    run.save_metadata(resumed=True)
     if checkpoint.num_timesteps >= run.config.n_timesteps:
         raise ZooError(
             f"the last checkpoint of {run.path} is at {checkpoint.num_timesteps} {spec.timestep_unit}, the run's "
@@ -268,7 +272,7 @@ def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainR
     set_random_seed(options.seed + checkpoint.num_timesteps)
     restore_logs(checkpoint)
     setup = env_setup(spec, options.env_id, run.config)
-    env = make_training_env(spec, setup, run.config.n_envs, options.seed, run.path, resume=True)
+    env, _ = make_training_env(spec, setup, run.config.n_envs, options.seed, run.path, resume=True)
     _print(options, f"resuming {run.path} from {checkpoint.model_path.name}")
     model = spec.algo_class.load(checkpoint.model_path, env=env, device=options.device)
     if checkpoint.replay_buffer_path.is_file():
