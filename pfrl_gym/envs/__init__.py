@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from pfrl_gym.envs.experts import NoisyExpert, ScriptedExpert, make_expert, register_expert
-from pfrl_gym.envs.point_reach import PointReachEnv, PointReachExpert
+from pfrl_gym.envs.rendering import prefer_headless_gl
+
+prefer_headless_gl()
+
+from pfrl_gym.envs.experts import NoisyExpert, ScriptedExpert, make_expert, register_expert  # noqa: E402
+from pfrl_gym.envs.point_reach import PointReachEnv, PointReachExpert  # noqa: E402
 
 __all__ = [
     "PointReachEnv",

@@ -32,6 +32,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pfrl_gym.envs.experts import register_expert
+from pfrl_gym.envs.rendering import prefer_headless_gl
 
 if TYPE_CHECKING:
     from metaworld.types import Task
@@ -227,15 +228,6 @@ def _check_task_name(task_name: str) -> None:
         )
 
 
-def _prefer_headless_gl() -> None:
-    """Pick EGL for MuJoCo's offscreen renderer when nothing else is configured and there is no display.
-
-    Without ``MUJOCO_GL`` gymnasium tries GLFW first, which needs an X display.
-    """
-    if "MUJOCO_GL" not in os.environ and "DISPLAY" not in os.environ:
-        os.environ["MUJOCO_GL"] = "egl"
-
-
 class MetaWorldEnv(gym.Env):
     """One Meta-World v3 task with its 50 variations, goal visible (MT1 observations).
 
@@ -289,7 +281,7 @@ class MetaWorldEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if render_mode is not None:
-            _prefer_headless_gl()
+            prefer_headless_gl()
 
         from metaworld.env_dict import ALL_V3_ENVIRONMENTS
 
