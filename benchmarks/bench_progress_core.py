@@ -97,4 +97,5 @@ Memory: the buffer is one preallocated float32 array, 4 x F bytes per stored ste
 
 if __name__ == "__main__":
     torch.manual_seed(0)
+    torch.set_num_threads(1)
     main()

@@ -104,9 +104,7 @@ class ProgressShaper:
         if isinstance(progress_field, str | os.PathLike):
             progress_field = ProgressField.load(progress_field)
         if not learn and progress_field is None:
-            raise ValueError(
-                "learn=False needs a pretrained progress_field (a ProgressField or a path to one)"
-            )
+            raise ValueError("learn=False needs a pretrained progress_field (a ProgressField or a path to one)")
         self.goal_env = is_goal_space(observation_space)
         self.observation_space = observation_space
         self.n_envs = n_envs
@@ -184,10 +182,7 @@ class ProgressShaper:
             if self.goal_env:
                 self.goals[i] = np.asarray(self.goal_features(obs), np.float32).ravel()
         self.values[env_indices], self.ready[env_indices] = self._values(states, env_indices)
-        return [
-            {"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])}
-            for i in env_indices
-        ]
+        return [{"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])} for i in env_indices]
 
     def on_step(
         self,
@@ -258,8 +253,9 @@ class ProgressRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Adds Progress-Field advantages to any goal-reaching env's steps (see the module docstring).
 
     ``env = ProgressRewardWrapper(gym.make("pfrl_gym/MetaWorld-reach-v3"))`` works with any
-    SB3 algorithm. Arguments are those of :class:`ProgressShaper`; ``task`` defaults to the
-    env's ``task_name`` (or its id).
+    SB3 algorithm. ``shaper_options`` are the remaining :class:`ProgressShaper` arguments
+    (``features``, ``success_key``, ``update_every``, ``gradient_steps``, ``field_kwargs``, ...);
+    ``task`` defaults to the env's ``task_name`` (or its id).
     """
 
     def __init__(
@@ -269,35 +265,16 @@ class ProgressRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         mode: str = "add",
         scale: float = 1.0,
         learn: bool = True,
-        features: Features | None = None,
-        goal_features: Features | None = None,
-        success_key: str | None = None,
-        task: int | str | None = None,
-        update_every: int = 1,
-        gradient_steps: int = 50,
-        batch_size: int = 256,
-        learning_starts: int = 1,
-        field_kwargs: dict[str, Any] | None = None,
+        **shaper_options: Any,
     ):
-        shaper_kwargs = dict(
-            progress_field=progress_field,
-            mode=mode,
-            scale=scale,
-            learn=learn,
-            features=features,
-            goal_features=goal_features,
-            success_key=success_key,
-            task=task,
-            update_every=update_every,
-            gradient_steps=gradient_steps,
-            batch_size=batch_size,
-            learning_starts=learning_starts,
-            field_kwargs=field_kwargs,
+        gym.utils.RecordConstructorArgs.__init__(
+            self, progress_field=progress_field, mode=mode, scale=scale, learn=learn, **shaper_options
         )
-        gym.utils.RecordConstructorArgs.__init__(self, **shaper_kwargs)
         gym.Wrapper.__init__(self, env)
-        shaper_kwargs["task"] = default_task(env) if task is None else task
-        self.shaper = ProgressShaper(env.observation_space, n_envs=1, **shaper_kwargs)
+        shaper_options.setdefault("task", None)
+        if shaper_options["task"] is None:
+            shaper_options["task"] = default_task(env)
+        self.shaper = ProgressShaper(env.observation_space, 1, progress_field, mode, scale, learn, **shaper_options)
 
     @property
     def progress_field(self) -> ProgressField | None:

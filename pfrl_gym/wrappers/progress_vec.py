@@ -20,13 +20,13 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from pfrl_gym.progress import ProgressField
-from pfrl_gym.wrappers.progress_reward import Features, ProgressShaper
+from pfrl_gym.wrappers.progress_reward import ProgressShaper
 
 __all__ = ["ProgressRewardVecWrapper"]
 
 
 class ProgressRewardVecWrapper(VecEnvWrapper):
-    """Progress-Field advantages for every env of a VecEnv (arguments as :class:`ProgressShaper`).
+    """Progress-Field advantages for every env of a VecEnv (``shaper_options`` as :class:`ProgressShaper`).
 
     ``task`` defaults to the first env's ``task_name`` attribute.
     """
@@ -38,36 +38,14 @@ class ProgressRewardVecWrapper(VecEnvWrapper):
         mode: str = "add",
         scale: float = 1.0,
         learn: bool = True,
-        features: Features | None = None,
-        goal_features: Features | None = None,
-        success_key: str | None = None,
-        task: int | str | None = None,
-        update_every: int = 1,
-        gradient_steps: int = 50,
-        batch_size: int = 256,
-        learning_starts: int = 1,
-        field_kwargs: dict[str, Any] | None = None,
+        **shaper_options: Any,
     ):
         super().__init__(venv)
-        if task is None:
+        if shaper_options.get("task") is None:
             names = venv.get_attr("task_name") if venv.has_attr("task_name") else [None]
-            task = names[0] if names[0] is not None else 0
+            shaper_options["task"] = names[0] if names[0] is not None else 0
         self.shaper = ProgressShaper(
-            venv.observation_space,
-            n_envs=venv.num_envs,
-            progress_field=progress_field,
-            mode=mode,
-            scale=scale,
-            learn=learn,
-            features=features,
-            goal_features=goal_features,
-            success_key=success_key,
-            task=task,
-            update_every=update_every,
-            gradient_steps=gradient_steps,
-            batch_size=batch_size,
-            learning_starts=learning_starts,
-            field_kwargs=field_kwargs,
+            venv.observation_space, venv.num_envs, progress_field, mode, scale, learn, **shaper_options
         )
 
     @property
