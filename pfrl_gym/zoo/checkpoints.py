@@ -23,8 +23,13 @@ from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.logger import CSVOutputFormat, HumanOutputFormat, KVWriter, Logger
-from stable_baselines3.common.logger import TensorBoardOutputFormat
+from stable_baselines3.common.logger import (
+    CSVOutputFormat,
+    HumanOutputFormat,
+    KVWriter,
+    Logger,
+    TensorBoardOutputFormat,
+)
 from torch.utils.tensorboard import SummaryWriter
 
 from pfrl_gym.zoo.evaluation import EVALUATIONS_FILE, load_evaluations
@@ -144,7 +149,7 @@ def restore_logs(checkpoint: Checkpoint) -> None:
             path.unlink()  # created after the checkpoint
             continue
         with path.open("rb") as file:
-            kept = b"".join(line for _, line in zip(range(lines), file))
+            kept = b"".join(line for _, line in zip(range(lines), file, strict=False))
         path.write_bytes(kept)
     if (checkpoint.run_dir / EVALUATIONS_FILE).is_file():
         history = load_evaluations(checkpoint.run_dir, up_to=checkpoint.num_timesteps)

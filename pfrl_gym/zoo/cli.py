@@ -32,7 +32,11 @@ _ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "ppo", "sac")  # checked again
 
 def _add_env_kwargs(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--env-kwargs", type=str, nargs="+", action=StoreDict, default={},
+        "--env-kwargs",
+        type=str,
+        nargs="+",
+        action=StoreDict,
+        default={},
         help="gym.make keyword arguments for the training and evaluation envs, e.g. reward_type:'sparse'",
     )
 
@@ -41,32 +45,66 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("train", help="train one algorithm on one env (or --resume a run)")
     parser.add_argument("--algo", type=str, help=f"algorithm: {', '.join(_ALGO_NAMES)}")
     parser.add_argument("--env", type=str, help="env id, e.g. pfrl_gym/PointReach-v0 or pfrl_gym/MetaWorld-reach-v3")
-    parser.add_argument("-n", "--n-timesteps", type=int, default=-1,
-                        help="override n_timesteps (env steps; gradient steps for pf_awr and bc)")
+    parser.add_argument(
+        "-n",
+        "--n-timesteps",
+        type=int,
+        default=-1,
+        help="override n_timesteps (env steps; gradient steps for pf_awr and bc)",
+    )
     parser.add_argument("-f", "--log-folder", type=str, default="logs", help="log folder")
     parser.add_argument("--seed", type=int, default=-1, help="random seed (-1: draw one, saved in args.yml)")
-    parser.add_argument("-tb", "--tensorboard-log", type=str, default="",
-                        help="TensorBoard folder (default: the run folder)")
-    parser.add_argument("--eval-freq", type=int, default=25_000,
-                        help="evaluate every n timesteps (<= 0: never); also once at the end")
-    parser.add_argument("--eval-episodes", type=int, default=None,
-                        help="evaluation episodes (default: each Meta-World variation once, else 20)")
+    parser.add_argument(
+        "-tb", "--tensorboard-log", type=str, default="", help="TensorBoard folder (default: the run folder)"
+    )
+    parser.add_argument(
+        "--eval-freq", type=int, default=25_000, help="evaluate every n timesteps (<= 0: never); also once at the end"
+    )
+    parser.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help="evaluation episodes (default: each Meta-World variation once, else 20)",
+    )
     parser.add_argument("--save-freq", type=int, default=-1, help="checkpoint every n timesteps (<= 0: never)")
-    parser.add_argument("-params", "--hyperparams", type=str, nargs="+", action=StoreDict, default={},
-                        help="override hyperparameters, e.g. learning_rate:0.001 batch_size:128")
-    parser.add_argument("-conf", "--conf-file", type=str, default=None,
-                        help="hyperparameter YAML (default: zoo_configs/<algo>.yml)")
+    parser.add_argument(
+        "-params",
+        "--hyperparams",
+        type=str,
+        nargs="+",
+        action=StoreDict,
+        default={},
+        help="override hyperparameters, e.g. learning_rate:0.001 batch_size:128",
+    )
+    parser.add_argument(
+        "-conf", "--conf-file", type=str, default=None, help="hyperparameter YAML (default: zoo_configs/<algo>.yml)"
+    )
     _add_env_kwargs(parser)
     parser.add_argument("-P", "--progress", action="store_true", help="show a progress bar")
     parser.add_argument("--dataset", type=str, default=None, help="demonstration dataset (Minari path or id)")
     parser.add_argument("--demos", type=int, default=None, help="collect N scripted-expert demos into the run")
     parser.add_argument("--demo-noise", type=float, default=None, help="action-noise std of those demos")
-    parser.add_argument("--pretrained", type=str, default=None,
-                        help="pf_grpo/grpo: start from this pf_awr or bc run folder (or its .zip)")
-    parser.add_argument("--resume", nargs="?", const="latest", default=None, metavar="RUN",
-                        help="continue RUN (default: the latest --algo/--env run) from its last checkpoint")
+    parser.add_argument(
+        "--pretrained",
+        type=str,
+        default=None,
+        help="pf_grpo/grpo: start from this pf_awr or bc run folder (or its .zip)",
+    )
+    parser.add_argument(
+        "--resume",
+        nargs="?",
+        const="latest",
+        default=None,
+        metavar="RUN",
+        help="continue RUN (default: the latest --algo/--env run) from its last checkpoint",
+    )
     parser.add_argument("--device", type=str, default="auto", help="torch device (cpu, cuda, auto)")
-    parser.add_argument("--num-threads", type=int, default=-1, help="torch threads (-1: torch's default)")
+    parser.add_argument(
+        "--num-threads",
+        type=int,
+        default=1,
+        help="torch threads (1 is fastest for these small models on CPU; -1: torch's default)",
+    )
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: progress and logs")
     parser.set_defaults(handler=_train)
 
@@ -95,10 +133,12 @@ def _enjoy_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("enjoy", help="evaluate a run: success rate over N episodes, optional video")
     parser.add_argument("run", nargs="?", default=None, help="run folder (or select it with --algo/--env)")
     _run_selection(parser)
-    parser.add_argument("--load", choices=("final", "best", "last-checkpoint"), default="final",
-                        help="which model of the run")
-    parser.add_argument("-n", "--n-episodes", type=int, default=None,
-                        help="episodes (default: each Meta-World variation once, else 20)")
+    parser.add_argument(
+        "--load", choices=("final", "best", "last-checkpoint"), default="final", help="which model of the run"
+    )
+    parser.add_argument(
+        "-n", "--n-episodes", type=int, default=None, help="episodes (default: each Meta-World variation once, else 20)"
+    )
     parser.add_argument("--stochastic", action="store_true", help="sample actions instead of the mode")
     parser.add_argument("--video", type=str, default=None, help="write the first episodes to this .mp4")
     parser.add_argument("--video-episodes", type=int, default=1, help="episodes in the video")
@@ -111,19 +151,29 @@ def _plot_parser(subparsers: argparse._SubParsersAction) -> None:
     curves = kinds.add_parser("curves", help="learning curves of one or several runs (PNG)")
     curves.add_argument("runs", nargs="+", help="run folders")
     curves.add_argument("-o", "--output", type=str, default="curves.png", help="PNG file")
-    curves.add_argument("--key", type=str, default="eval/success_rate",
-                        help="eval/success_rate, eval/mean_reward, train/episode_reward or a progress.csv column")
+    curves.add_argument(
+        "--key",
+        type=str,
+        default="eval/success_rate",
+        help="eval/success_rate, eval/mean_reward, train/episode_reward or a progress.csv column",
+    )
     curves.set_defaults(handler=_plot_curves)
     value = kinds.add_parser("value", help="V(o_t, o_g) along chosen episodes of a PF run (PNG)")
     value.add_argument("run", help="a pf_awr, bc, pf_grpo or grpo run folder")
     value.add_argument("-o", "--output", type=str, default="value.png", help="PNG file")
-    value.add_argument("--seeds", type=int, nargs="+", default=None,
-                       help="roll the run's policy out from these reset seeds (default: 3 evaluation seeds)")
+    value.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        help="roll the run's policy out from these reset seeds (default: 3 evaluation seeds)",
+    )
     value.add_argument("--stochastic", action="store_true", help="sample the rollouts' actions")
     value.add_argument("--dataset", type=str, default=None, help="plot episodes of this dataset instead")
     value.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2], help="dataset episode indices")
-    value.add_argument("--load", choices=("final", "best", "last-checkpoint"), default="final",
-                       help="which model of the run")
+    value.add_argument(
+        "--load", choices=("final", "best", "last-checkpoint"), default="final", help="which model of the run"
+    )
     value.set_defaults(handler=_plot_value)
 
 
@@ -136,12 +186,17 @@ def _pipeline_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--demo-noise", type=float, default=None, help="their action noise (default: config)")
     parser.add_argument("--awr-timesteps", type=int, default=-1, help="PF-AWR gradient steps (default: config)")
     parser.add_argument("--grpo-timesteps", type=int, default=-1, help="PF-GRPO env steps (default: config)")
-    parser.add_argument("--eval-episodes", type=int, default=None,
-                        help="evaluation episodes per stage (default: each Meta-World variation once, else 20)")
+    parser.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help="evaluation episodes per stage (default: each Meta-World variation once, else 20)",
+    )
     parser.add_argument("--online-algo", choices=("pf_grpo", "grpo"), default="pf_grpo", help="online stage")
     _add_env_kwargs(parser)
     parser.add_argument("-P", "--progress", action="store_true", help="show progress bars")
     parser.add_argument("--device", type=str, default="auto", help="torch device")
+    parser.add_argument("--num-threads", type=int, default=1, help="torch threads (-1: torch's default)")
     parser.add_argument("--verbose", type=int, default=0, help="1: the stages' training logs too")
     parser.set_defaults(handler=_pipeline)
 
@@ -255,8 +310,13 @@ def _plot_value(args: argparse.Namespace, parser: argparse.ArgumentParser) -> in
     from pfrl_gym.zoo.plot import plot_value
 
     plot_value(
-        args.run, args.output, seeds=args.seeds, deterministic=not args.stochastic, dataset=args.dataset,
-        episodes=args.episodes, load=args.load,
+        args.run,
+        args.output,
+        seeds=args.seeds,
+        deterministic=not args.stochastic,
+        dataset=args.dataset,
+        episodes=args.episodes,
+        load=args.load,
     )
     return 0
 
@@ -293,10 +353,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pfrl-zoo`` console script; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "num_threads", -1) > 0:
+    if getattr(args, "num_threads", 1) > 0:
         import torch
 
-        torch.set_num_threads(args.num_threads)
+        torch.set_num_threads(getattr(args, "num_threads", 1))
     from pfrl_gym.zoo.errors import ZooError
 
     try:

@@ -130,9 +130,7 @@ def constructor_keys(spec: AlgoSpec) -> tuple[list[str], bool]:
     open_ended = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
     set_by_cli = {*_RESERVED, *_ENV_ARGS, *spec.fixed, spec.dataset_arg}
     names = [
-        name
-        for name, p in parameters.items()
-        if name not in set_by_cli and p.kind is not inspect.Parameter.VAR_KEYWORD
+        name for name, p in parameters.items() if name not in set_by_cli and p.kind is not inspect.Parameter.VAR_KEYWORD
     ]
     return names, open_ended
 

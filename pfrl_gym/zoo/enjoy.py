@@ -50,7 +50,9 @@ def _film(model: BaseAlgorithm, setup: EnvSetup, seeds: list[int], deterministic
         env = setup.make(render_mode="rgb_array")
         evaluate(model, env, seeds, deterministic, on_frame=frames.append)
     except (RuntimeError, TypeError, ValueError) as error:
-        raise ZooError(f"rendering {setup.env_id} failed ({error}); no video written (the success rate above stands)")
+        raise ZooError(
+            f"rendering {setup.env_id} failed ({error}); no video written (the success rate above stands)"
+        ) from error
     fps = float(env.metadata.get("render_fps", 30)) / (setup.chunk_size or 1)
     env.close()
     write_video(frames, path, fps=max(fps, 1.0))
@@ -81,7 +83,7 @@ def enjoy(
     mode = "deterministic" if deterministic else "stochastic"
     print(f"{run.options.algo} on {run.options.env_id} ({load} model of {run.path}, {mode}):")
     print(f"success rate: {result.success_rate:.3f} ({int(result.successes.sum())}/{len(seeds)} episodes)")
-    print(f"mean return {result.returns.mean():.2f} +/- {result.returns.std():.2f}, mean length {result.lengths.mean():.0f}")
+    print(f"mean return {result.returns.mean():.2f} +/- {result.returns.std():.2f}, length {result.lengths.mean():.0f}")
     if video is not None:
         _film(model, setup, seeds[: max(video_episodes, 1)], deterministic, video)
     return result

@@ -45,7 +45,9 @@ def check_env_id(env_id: str) -> None:
     ids = list(gym.registry)
     suffix = [name for name in ids if name.lower().endswith("/" + env_id.lower())]
     close = suffix or difflib.get_close_matches(env_id, ids, n=1, cutoff=0.6)
-    hint = f"did you mean {close[0]!r}?" if close else "pfrl-gym ids start with 'pfrl_gym/', e.g. 'pfrl_gym/PointReach-v0'"
+    hint = (
+        f"did you mean {close[0]!r}?" if close else "pfrl-gym ids start with 'pfrl_gym/', e.g. 'pfrl_gym/PointReach-v0'"
+    )
     raise ZooError(f"unknown env {env_id!r}; {hint}")
 
 

@@ -151,8 +151,10 @@ class SuccessEvalCallback(BaseCallback):
     def best_score(self) -> tuple[float, float]:
         if not self._history["timesteps"]:
             return (-np.inf, -np.inf)
-        scores = [(float(np.mean(s)), float(np.mean(r))) for s, r in zip(self._history["successes"],
-                                                                        self._history["results"], strict=True)]
+        scores = [
+            (float(np.mean(s)), float(np.mean(r)))
+            for s, r in zip(self._history["successes"], self._history["results"], strict=True)
+        ]
         return max(scores)
 
     def _on_training_start(self) -> None:

@@ -84,13 +84,17 @@ def curve(run_dir: str | os.PathLike, key: str = "eval/success_rate") -> tuple[n
         history = load_evaluations(run_dir)
         if not len(history["timesteps"]):
             return np.zeros(0), np.zeros(0)
-        return history["timesteps"].astype(float), history[_EVAL_KEYS[key]].reshape(len(history["timesteps"]), -1).mean(1)
+        return history["timesteps"].astype(float), history[_EVAL_KEYS[key]].reshape(len(history["timesteps"]), -1).mean(
+            1
+        )
     if key == _MONITOR_KEY:
         return _monitor_curve(run_dir)
     return _progress_curve(run_dir, key)
 
 
-def plot_curves(run_dirs: Sequence[str | os.PathLike], output: str | os.PathLike, key: str = "eval/success_rate") -> Path:
+def plot_curves(
+    run_dirs: Sequence[str | os.PathLike], output: str | os.PathLike, key: str = "eval/success_rate"
+) -> Path:
     """One line of ``key`` per run, saved as a PNG."""
     runs = [Run.load(run_dir) for run_dir in run_dirs]
     figure, axes = plt.subplots(figsize=(7, 4.5))

@@ -148,7 +148,9 @@ class Run:
             (self.params_dir / CONFIG_FILE).write_text(yaml.safe_dump(self.config.to_dict(), sort_keys=True))
             (self.params_dir / ARGS_FILE).write_text(yaml.safe_dump(asdict(self.options), sort_keys=True))
         except yaml.representer.RepresenterError as error:
-            raise ZooError(f"a hyperparameter value cannot be saved as YAML ({error}); use numbers, strings, lists")
+            raise ZooError(
+                f"a hyperparameter value cannot be saved as YAML ({error}); use numbers, strings, lists"
+            ) from error
         command = " ".join(getattr(sys, "orig_argv", [sys.executable, *sys.argv]))
         with (self.params_dir / COMMAND_FILE).open("a" if resumed else "w") as file:
             file.write(command + "\n")
@@ -159,7 +161,9 @@ class Run:
         path = Path(path)
         args_files = sorted(path.glob(f"*/{ARGS_FILE}"))
         if not path.is_dir() or not args_files:
-            raise ZooError(f"{path} is not a pfrl-zoo run folder (no <EnvName>/{ARGS_FILE}); pass logs/<algo>/<Env>_<k>")
+            raise ZooError(
+                f"{path} is not a pfrl-zoo run folder (no <EnvName>/{ARGS_FILE}); pass logs/<algo>/<Env>_<k>"
+            )
         params_dir = args_files[0].parent
         options = TrainOptions.from_dict(yaml.safe_load((params_dir / ARGS_FILE).read_text()))
         config = RunConfig.from_dict(yaml.safe_load((params_dir / CONFIG_FILE).read_text()))

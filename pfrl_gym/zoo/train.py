@@ -244,6 +244,8 @@ def train(options: TrainOptions) -> TrainResult:
     kwargs.update(env_arguments, seed=options.seed, verbose=options.verbose, device=options.device)
     if pretrained is not None:
         _print(options, f"starting from {pretrained}")
+        for key in ("policy", "policy_kwargs"):  # the architecture is the checkpoint's (as rl-zoo's -i)
+            kwargs.pop(key, None)
         model = spec.algo_class.from_pretrained(pretrained, env, **kwargs)
     else:
         model = spec.algo_class(env=env, **kwargs)

@@ -1,0 +1,51 @@
+# BC: behaviour cloning, PF-AWR with beta = None (every imitation weight 1; --algo bc fixes it,
+# so beta and weight_max are not set here). The field still trains, so a BC run carries one too
+# and can start pf_grpo/grpo; BC and PF-AWR cost the same per gradient step.
+# Keys: any argument of PFAWR except beta (batch_size, learning_rate, pf_updates_per_step,
+# features, field_kwargs, policy_kwargs, ...) plus the zoo keys
+#   n_timesteps  gradient steps (one PF update block + one weighted imitation step each)
+#   chunk_size   H, env steps per action chunk (the CLI wraps the env in ActionChunkWrapper)
+#   n_demos      scripted-expert episodes collected into the run when neither --dataset nor --demos is given
+#   demo_noise   their Gaussian action-noise std (noisy demos give the field failures to learn from)
+#   env_kwargs   gym.make kwargs of the demo, training and evaluation envs
+# Values and the measurements behind them: benchmarks/zoo_configs.md.
+
+default:
+  n_timesteps: 3000
+  policy: ChunkedPolicy
+  chunk_size: 5
+  n_demos: 100
+  demo_noise: 0.3
+  batch_size: 256
+  learning_rate: !!float 3e-4
+  policy_kwargs: {trunk: mlp}
+
+pfrl_gym/PointReach-v0:
+  n_timesteps: 2000
+  policy: ChunkedPolicy
+  chunk_size: 5
+  n_demos: 100
+  demo_noise: 0.5
+  batch_size: 256
+  learning_rate: !!float 3e-4
+  policy_kwargs: {trunk: mlp}
+
+pfrl_gym/MetaWorld-reach-v3: &metaworld
+  n_timesteps: 3000
+  policy: ChunkedPolicy
+  chunk_size: 5
+  n_demos: 100
+  demo_noise: 0.3
+  batch_size: 256
+  learning_rate: !!float 3e-4
+  policy_kwargs: {trunk: mlp}
+
+pfrl_gym/MetaWorld-push-v3: *metaworld
+pfrl_gym/MetaWorld-pick-place-v3: *metaworld
+pfrl_gym/MetaWorld-door-open-v3: *metaworld
+pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
+pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
+pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
+pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
+pfrl_gym/MetaWorld-window-open-v3: *metaworld
+pfrl_gym/MetaWorld-window-close-v3: *metaworld

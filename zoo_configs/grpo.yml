@@ -1,0 +1,61 @@
+# GRPO: the baseline, PF-GRPO with lambda_prog = 0 (--algo grpo fixes it, so it is not set here):
+# group-relative advantages of binary success only (METHOD.md, eq. grpo). The field still trains
+# (it costs the same as PF-GRPO) but no advantage reads it.
+# Start it from a PF-AWR or BC run: --pretrained logs/pf_awr/<Env>_<k> (policy, field, prototypes
+# and the demos in the field's buffer come along; chunk_size is taken from that run).
+# Keys: any argument of PFGRPO except lambda_prog (n_groups, group_size, learning_rate, n_epochs,
+# batch_size, clip_range_low/high, temperature, pf_updates_per_iteration, ...) plus the zoo keys
+#   n_timesteps  env steps (an iteration runs n_groups x group_size full episodes)
+#   chunk_size   H (without --pretrained; must equal the pretrained run's)
+#   env_kwargs   gym.make kwargs of the rollout and evaluation envs
+#   n_demos, demo_noise  demos to collect into the field when starting without --pretrained
+# Values and the measurements behind them: benchmarks/zoo_configs.md.
+
+default:
+  n_timesteps: !!float 1e5
+  policy: ChunkedPolicy
+  chunk_size: 5
+  n_groups: 4
+  group_size: 8
+  learning_rate: !!float 1e-4
+  n_epochs: 4
+  batch_size: 256
+  temperature: 1.0
+  pf_updates_per_iteration: 20
+  policy_kwargs: {trunk: mlp}
+
+pfrl_gym/PointReach-v0:
+  n_timesteps: 20000
+  policy: ChunkedPolicy
+  chunk_size: 5
+  n_groups: 4
+  group_size: 8
+  learning_rate: !!float 1e-4
+  n_epochs: 4
+  batch_size: 256
+  temperature: 1.0
+  pf_updates_per_iteration: 20
+  policy_kwargs: {trunk: mlp}
+
+pfrl_gym/MetaWorld-reach-v3: &metaworld
+  n_timesteps: !!float 1e5
+  policy: ChunkedPolicy
+  chunk_size: 5
+  n_groups: 4
+  group_size: 8
+  learning_rate: !!float 1e-4
+  n_epochs: 4
+  batch_size: 256
+  temperature: 1.0
+  pf_updates_per_iteration: 20
+  policy_kwargs: {trunk: mlp}
+
+pfrl_gym/MetaWorld-push-v3: *metaworld
+pfrl_gym/MetaWorld-pick-place-v3: *metaworld
+pfrl_gym/MetaWorld-door-open-v3: *metaworld
+pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
+pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
+pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
+pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
+pfrl_gym/MetaWorld-window-open-v3: *metaworld
+pfrl_gym/MetaWorld-window-close-v3: *metaworld

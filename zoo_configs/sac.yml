@@ -1,0 +1,49 @@
+# SAC (Stable-Baselines3) on the raw env: the off-policy online baseline.
+# Keys: any argument of stable_baselines3.SAC, plus the zoo keys n_timesteps (env steps),
+# n_envs (parallel envs) and env_kwargs (gym.make kwargs of the training AND evaluation envs).
+# Checkpoints (--save-freq) store the replay buffer too, so --resume loses no transition.
+# Values and the measurements behind them: benchmarks/zoo_configs.md.
+
+default:
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+
+# PointReach: 50-step episodes, reward 1 only at success.
+pfrl_gym/PointReach-v0:
+  n_timesteps: !!float 5e4
+  policy: MlpPolicy
+  learning_rate: !!float 3e-4
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+
+# Meta-World v3 (MT10 tasks), Meta-World's dense shaped reward, 500-step episodes that end at success.
+pfrl_gym/MetaWorld-reach-v3: &metaworld
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  learning_rate: !!float 3e-4
+  buffer_size: 1000000
+  learning_starts: 5000
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  policy_kwargs: {net_arch: [256, 256]}
+  env_kwargs: {reward_type: dense}
+
+pfrl_gym/MetaWorld-push-v3: *metaworld
+pfrl_gym/MetaWorld-pick-place-v3: *metaworld
+pfrl_gym/MetaWorld-door-open-v3: *metaworld
+pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
+pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
+pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
+pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
+pfrl_gym/MetaWorld-window-open-v3: *metaworld
+pfrl_gym/MetaWorld-window-close-v3: *metaworld
