@@ -8,6 +8,7 @@ one at a time; results are kept in ``benchmarks/zoo_configs.json`` and the whole
 rewritten to ``benchmarks/zoo_configs.md`` after each section::
 
     python benchmarks/bench_zoo_configs.py --section field       # PF head width vs speed and success
+    python benchmarks/bench_zoo_configs.py --section beta        # PF-AWR's beta / weight clip vs BC
     python benchmarks/bench_zoo_configs.py --section tasks       # PF-AWR vs BC on Meta-World tasks
     python benchmarks/bench_zoo_configs.py --section online      # PF-GRPO vs GRPO from a PF-AWR run
     python benchmarks/bench_zoo_configs.py --section pipeline    # the README's main command, timed
@@ -22,17 +23,16 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 import torch
-
 from _report import BENCHMARK_DIR, provenance
+
+from pfrl_gym.zoo.algos import get_algo
 from pfrl_gym.zoo.envs import evaluation_seeds
 from pfrl_gym.zoo.evaluation import evaluate
 from pfrl_gym.zoo.runs import TrainOptions
 from pfrl_gym.zoo.train import TrainResult, env_setup, train
-from pfrl_gym.zoo.algos import get_algo
 
 RESULTS = BENCHMARK_DIR / "zoo_configs.json"
 REPORT = BENCHMARK_DIR / "zoo_configs.md"
@@ -45,8 +45,16 @@ def run(algo: str, env_id: str, n: int = -1, seed: int = 0, sampled: bool = Fals
     with tempfile.TemporaryDirectory() as logs:
         started = time.perf_counter()
         result: TrainResult = train(
-            TrainOptions(algo=algo, env_id=env_id, n_timesteps=n, log_folder=logs, seed=seed, eval_freq=END_ONLY,
-                         verbose=0, **extra)
+            TrainOptions(
+                algo=algo,
+                env_id=env_id,
+                n_timesteps=n,
+                log_folder=logs,
+                seed=seed,
+                eval_freq=END_ONLY,
+                verbose=0,
+                **extra,
+            )
         )
         seconds = time.perf_counter() - started
         row = {
@@ -61,9 +69,9 @@ def run(algo: str, env_id: str, n: int = -1, seed: int = 0, sampled: bool = Fals
         }
         if sampled:
             env = env_setup(get_algo(algo), env_id, result.run.config).make()
-            row["success_sampled"] = evaluate(result.model, env, evaluation_seeds(env), deterministic=False).success_rate
-        if extra.get("pretrained") is None and algo in ("pf_awr", "bc"):
-            row["run"] = None
+            row["success_sampled"] = evaluate(
+                result.model, env, evaluation_seeds(env), deterministic=False
+            ).success_rate
         print(json.dumps(row), flush=True)
         return row
 
@@ -73,15 +81,31 @@ def chained(offline: dict[str, Any], online_algo: str, n_online: int, seed: int,
     with tempfile.TemporaryDirectory() as logs:
         common = {"log_folder": logs, "seed": seed, "eval_freq": END_ONLY, "verbose": 0}
         started = time.perf_counter()
-        first = train(TrainOptions(algo="pf_awr", env_id=offline["env"], n_timesteps=offline["n"],
-                                   demos=offline["demos"], demo_noise=offline["noise"],
-                                   hyperparams=offline.get("params", {}), **common))
+        first = train(
+            TrainOptions(
+                algo="pf_awr",
+                env_id=offline["env"],
+                n_timesteps=offline["n"],
+                demos=offline["demos"],
+                demo_noise=offline["noise"],
+                hyperparams=offline.get("params", {}),
+                **common,
+            )
+        )
         offline_s = time.perf_counter() - started
         env = env_setup(get_algo("pf_awr"), offline["env"], first.run.config).make()
         sampled = evaluate(first.model, env, evaluation_seeds(env), deterministic=False).success_rate
         started = time.perf_counter()
-        second = train(TrainOptions(algo=online_algo, env_id=offline["env"], n_timesteps=n_online,
-                                    pretrained=str(first.run.path), hyperparams=online_params, **common))
+        second = train(
+            TrainOptions(
+                algo=online_algo,
+                env_id=offline["env"],
+                n_timesteps=n_online,
+                pretrained=str(first.run.path),
+                hyperparams=online_params,
+                **common,
+            )
+        )
         row = {
             "env": offline["env"],
             "online_algo": online_algo,
@@ -106,8 +130,17 @@ def section_field(args) -> list[dict]:
     rows = []
     for env_id in (POINT_REACH, "pfrl_gym/MetaWorld-push-v3"):
         for hidden in (512, 256, 128):
-            rows.append(run("pf_awr", env_id, n=args.steps, seed=0, demos=50, demo_noise=0.3 if "Meta" in env_id else 1.0,
-                            hyperparams={"field_kwargs": {"hidden_dim": hidden}}))
+            rows.append(
+                run(
+                    "pf_awr",
+                    env_id,
+                    n=args.steps,
+                    seed=0,
+                    demos=50,
+                    demo_noise=0.3 if "Meta" in env_id else 1.0,
+                    hyperparams={"field_kwargs": {"hidden_dim": hidden}},
+                )
+            )
     return rows
 
 
@@ -116,6 +149,15 @@ def section_tasks(args) -> list[dict]:
     for task in args.tasks:
         for algo in ("pf_awr", "bc"):
             rows.append(run(algo, f"pfrl_gym/MetaWorld-{task}", n=args.steps, seed=0, sampled=True))
+    return rows
+
+
+def section_beta(args) -> list[dict]:
+    """PF-AWR's advantage temperature and weight clip against BC, on the first task."""
+    env_id = f"pfrl_gym/MetaWorld-{args.tasks[0]}"
+    rows = [run("bc", env_id, n=args.steps, seed=0)]
+    for beta, weight_max in ((0.5, 20.0), (1.5, 20.0), (5.0, 20.0), (1.5, 5.0)):
+        rows.append(run("pf_awr", env_id, n=args.steps, seed=0, hyperparams={"beta": beta, "weight_max": weight_max}))
     return rows
 
 
@@ -146,6 +188,7 @@ def section_sb3(args) -> list[dict]:
 
 SECTIONS = {
     "field": (section_field, "PF head width: speed and PF-AWR success (same step budget)"),
+    "beta": (section_beta, "PF-AWR advantage temperature beta and weight clip vs BC"),
     "tasks": (section_tasks, "PF-AWR vs BC on Meta-World tasks (zoo config values)"),
     "online": (section_online, "PF-GRPO vs GRPO from the same PF-AWR run"),
     "pipeline": (section_pipeline, "`pfrl-zoo pipeline` end to end"),
@@ -177,8 +220,6 @@ def write_report(results: dict[str, Any]) -> None:
     for name, (_, title) in SECTIONS.items():
         if name in results:
             parts += ["", f"## {title}", "", results[name]["provenance"], "", _table(results[name]["rows"])]
-            if results[name].get("notes"):
-                parts += ["", results[name]["notes"]]
     REPORT.write_text("\n".join(parts) + "\n")
     print(REPORT.read_text())
 

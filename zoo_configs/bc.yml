@@ -19,6 +19,7 @@ default:
   batch_size: 256
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp}
+  field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/PointReach-v0:
   n_timesteps: 2000
@@ -29,6 +30,7 @@ pfrl_gym/PointReach-v0:
   batch_size: 256
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp}
+  field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
   n_timesteps: 3000
@@ -39,6 +41,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   batch_size: 256
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp}
+  field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-push-v3: *metaworld
 pfrl_gym/MetaWorld-pick-place-v3: *metaworld

@@ -23,6 +23,7 @@ default:
   temperature: 1.0
   pf_updates_per_iteration: 20
   policy_kwargs: {trunk: mlp}
+  field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/PointReach-v0:
   n_timesteps: 20000
@@ -37,6 +38,7 @@ pfrl_gym/PointReach-v0:
   temperature: 1.0
   pf_updates_per_iteration: 20
   policy_kwargs: {trunk: mlp}
+  field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
   n_timesteps: !!float 1e5
@@ -51,6 +53,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   temperature: 1.0
   pf_updates_per_iteration: 20
   policy_kwargs: {trunk: mlp}
+  field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-push-v3: *metaworld
 pfrl_gym/MetaWorld-pick-place-v3: *metaworld

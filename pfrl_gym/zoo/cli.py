@@ -288,7 +288,7 @@ def _collect(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 def _enjoy(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from pfrl_gym.zoo.enjoy import enjoy
 
-    result = enjoy(
+    enjoy(
         args.run or _latest_run(args),
         load=args.load,
         n_episodes=args.n_episodes,
@@ -296,7 +296,7 @@ def _enjoy(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         video=args.video,
         video_episodes=args.video_episodes,
     )
-    return 0 if result is not None else 1
+    return 0
 
 
 def _plot_curves(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -357,9 +357,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         import torch
 
         torch.set_num_threads(getattr(args, "num_threads", 1))
+    from pfrl_gym.zoo.algos import register_with_rl_zoo
     from pfrl_gym.zoo.errors import ZooError
 
     try:
+        register_with_rl_zoo()  # rl-zoo's own tools in this process see the PF algorithms too
         return args.handler(args, parser)
     except (ZooError, ValueError, FileNotFoundError, FileExistsError) as error:
         if os.environ.get(TRACEBACK_VARIABLE):

@@ -170,7 +170,8 @@ def value_episodes(
     field = getattr(model, "progress_field", None)
     if field is None:
         raise ZooError(f"{run.path} is a {run.options.algo} run, which has no Progress Field; use a PF run")
-    encoder = getattr(model, "encoder", None)
+    # the field reads the policy trunk's readout or the raw observation (``features`` of PF-AWR and PF-GRPO)
+    encoder = model.policy.flat_encoder if getattr(model, "features", "raw") == "policy" else None
     env = setup.make()
     chosen: list[tuple[str, Trajectory, int]] = []
     if dataset is not None:

@@ -58,8 +58,17 @@ def _print(options: TrainOptions, message: str) -> None:
 # ----------------------------------------------------------------------------------- datasets
 
 
-def _dataset(spec: AlgoSpec, options: TrainOptions, config: RunConfig, run: Run) -> str | None:
-    """The demonstration dataset of the run: ``--dataset``, or ``--demos``/``demos`` collected into the run."""
+@dataclass(frozen=True)
+class _DemoPlan:
+    """Where the run's demonstrations come from: a given dataset, or ``n_demos`` to collect into the run."""
+
+    dataset: str | None = None
+    n_demos: int = 0
+    noise: float = 0.0
+
+
+def _demo_plan(spec: AlgoSpec, options: TrainOptions, config: RunConfig) -> _DemoPlan | None:
+    """Check ``--dataset``/``--demos`` before anything is written; ``None``: the run uses no demonstrations."""
     if not spec.takes_dataset:
         if options.dataset is not None or options.demos is not None:
             raise ZooError(f"--algo {spec.name} learns from the env only; drop --dataset/--demos")
@@ -71,30 +80,35 @@ def _dataset(spec: AlgoSpec, options: TrainOptions, config: RunConfig, run: Run)
                 f"dataset {options.dataset} was collected on {summary['env_id']}, but this run trains on "
                 f"{options.env_id}; collect one with `pfrl-zoo collect --env {options.env_id}`"
             )
-        path = options.dataset
-    else:
-        n_demos = options.demos if options.demos is not None else config.n_demos
-        if n_demos is None:
-            if spec.offline:
-                raise ZooError(
-                    f"--algo {spec.name} learns from demonstrations: pass --dataset PATH or --demos N "
-                    "(or set n_demos: N in its config)"
-                )
-            return None
-        noise = options.demo_noise if options.demo_noise is not None else config.demo_noise
-        _print(options, f"collecting {n_demos} expert demos (noise {noise:g}) into {run.demos_path}")
-        path = str(
-            collect_demos(
-                options.env_id,
-                n_demos,
-                noise=noise,
-                seed=options.seed,
-                path=run.demos_path.resolve(),  # minari mis-joins relative paths
-                env_kwargs=config.env_kwargs,
-                overwrite=True,
+        return _DemoPlan(dataset=options.dataset)
+    n_demos = options.demos if options.demos is not None else config.n_demos
+    if n_demos is None:
+        if spec.offline:
+            raise ZooError(
+                f"--algo {spec.name} learns from demonstrations: pass --dataset PATH or --demos N "
+                "(or set n_demos: N in its config)"
             )
+        return None
+    noise = options.demo_noise if options.demo_noise is not None else config.demo_noise
+    return _DemoPlan(n_demos=int(n_demos), noise=float(noise))
+
+
+def _demos(plan: _DemoPlan, options: TrainOptions, config: RunConfig, run: Run) -> str:
+    """The dataset of ``plan``, collecting it into ``<run>/demos`` first if asked to."""
+    path = plan.dataset
+    if path is None:
+        _print(options, f"collecting {plan.n_demos} expert demos (noise {plan.noise:g}) into {run.demos_path}")
+        directory = collect_demos(
+            options.env_id,
+            plan.n_demos,
+            noise=plan.noise,
+            seed=options.seed,
+            path=run.demos_path.resolve(),  # minari mis-joins relative paths
+            env_kwargs=config.env_kwargs,
+            overwrite=True,
         )
-        summary = dataset_summary(path)
+        path = str(directory)
+    summary = dataset_summary(path)
     _print(
         options,
         f"dataset {path}: {summary['episodes']} episodes, {summary['steps']} steps, "
@@ -234,12 +248,12 @@ def train(options: TrainOptions) -> TrainResult:
         check_model_spaces(pretrained, probe, "--pretrained")
         probe.close()
     kwargs = model_kwargs(spec, config)
+    plan = _demo_plan(spec, options, config)
     setup = env_setup(spec, options.env_id, config)
     options = _seeded(options)
     run = new_run(options, config)
-    dataset = _dataset(spec, options, config, run)
-    if dataset is not None:
-        kwargs[spec.dataset_arg] = dataset
+    if plan is not None:
+        kwargs[spec.dataset_arg] = _demos(plan, options, config, run)
     env, env_arguments = make_training_env(spec, setup, config.n_envs, options.seed, run.path)
     kwargs.update(env_arguments, seed=options.seed, verbose=options.verbose, device=options.device)
     if pretrained is not None:
