@@ -22,11 +22,11 @@ default:
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/PointReach-v0:
-  n_timesteps: 2000
+  n_timesteps: 1500
   policy: ChunkedPolicy
   chunk_size: 5
-  n_demos: 100
-  demo_noise: 0.5
+  n_demos: 50
+  demo_noise: 1.0       # noise 0.5 still succeeds every time: the field needs failures too
   batch_size: 256
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp}

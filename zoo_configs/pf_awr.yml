@@ -15,19 +15,19 @@ default:
   chunk_size: 5
   n_demos: 100
   demo_noise: 0.3
-  beta: 0.5
-  weight_max: 20.0
+  beta: 1.5             # exp(A/0.5) let ~20% of the weights hit the clip and failed on Meta-World
+  weight_max: 5.0
   batch_size: 256
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/PointReach-v0:
-  n_timesteps: 2000
+  n_timesteps: 1500
   policy: ChunkedPolicy
   chunk_size: 5
-  n_demos: 100
-  demo_noise: 0.5
+  n_demos: 50
+  demo_noise: 1.0       # noise 0.5 still succeeds every time: the field needs failures too
   beta: 0.5
   weight_max: 20.0
   batch_size: 256
@@ -41,8 +41,8 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   chunk_size: 5
   n_demos: 100
   demo_noise: 0.3
-  beta: 0.5
-  weight_max: 20.0
+  beta: 1.5             # 0.5 / 20: 0.00, 1.5 / 20: 0.64, 1.5 / 5: 1.00 on drawer-open (BC 1.00)
+  weight_max: 5.0
   batch_size: 256
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp}

@@ -11,13 +11,15 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 
+from pfrl_gym.algos.trunks import ObservationLayout
 from pfrl_gym.data.demos import load_demos
 from pfrl_gym.data.trajectory import Trajectory
 from pfrl_gym.progress import ProgressField, value_order_correlation
-from pfrl_gym.wrappers.instruction import flatten_observations, tokenize_instruction
+from pfrl_gym.wrappers.instruction import INSTRUCTION_KEY, flatten_observations, tokenize_instruction
 
 __all__ = [
     "FEATURE_SOURCES",
+    "RawFeatures",
     "as_policy_trajectory",
     "chunk_geometry",
     "load_trajectories",
@@ -27,6 +29,36 @@ __all__ = [
 
 #: what the Progress Field reads: the policy trunk's readout ``h`` (stop-gradient) or the flat observation
 FEATURE_SOURCES = ("policy", "raw")
+
+
+class RawFeatures:
+    """The field's encoder for ``features="raw"``: the flat observation, word ids scaled into ``[0, 1)``.
+
+    A flattened instruction observation holds word ids (up to ``vocab_size - 1``, i.e.
+    thousands) beside a state of order one. Read as they are, the constant ids dominate
+    the first layer of the field head and the state hardly moves its input (measured on
+    PointReach: the field stayed collapsed, ``A_prog = -1`` everywhere, for the first 250
+    updates). Dividing the ids by the vocabulary size keeps instructions apart and the
+    state visible. Other layouts (a state Box, a one-hot task) pass through unchanged.
+
+    :param observation_space: the policy's observation space.
+    """
+
+    def __init__(self, observation_space: spaces.Space):
+        layout = ObservationLayout.from_space(observation_space)
+        self.columns: slice | None = None
+        self.scale = 1.0
+        if layout.context == "instruction":
+            self.columns = slice(*layout.flat_slices[INSTRUCTION_KEY])
+            self.scale = 1.0 / layout.num_embeddings
+
+    def __call__(self, flat_observations: th.Tensor | np.ndarray) -> th.Tensor:
+        features = th.as_tensor(flat_observations, dtype=th.float32)
+        if self.columns is None:
+            return features
+        features = features.clone()
+        features[:, self.columns] *= self.scale
+        return features
 
 
 def chunk_geometry(action_space: spaces.Box, step_action_dim: int) -> int:

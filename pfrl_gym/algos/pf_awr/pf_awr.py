@@ -16,6 +16,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import update_learning_rate
 
 from pfrl_gym.algos.common import (
+    RawFeatures,
     as_policy_trajectory,
     chunk_geometry,
     load_trajectories,
@@ -40,11 +41,16 @@ class PFAWR(BaseAlgorithm):
 
     ``L_off = E[min(exp(A_prog_t / beta), weight_max) * l_policy(o_t, l, a_{t:t+H-1})]``
 
-    with ``A_prog`` of eq. progress_advantage (own terminal as the goal for successful
-    demonstrations, the task prototype for failed ones; prototypes are anchored on the
-    successful demonstrations). ``beta=None`` gives weight 1 everywhere: plain behaviour
-    cloning through the same code path (the field still trains, so a BC checkpoint carries
-    a field too and both arms cost the same). One ``learn`` timestep is one gradient step.
+    with ``A_prog`` of eq. progress_advantage (own terminal as the goal; prototypes are
+    anchored on the successful demonstrations). Failed demonstrations train the field but,
+    by default, are not imitated (``imitate_failures``): offline they have no goal but the
+    task prototype, and the field is never trained to measure failure states against it
+    (on half-noisy PointReach the prototype-goal ``A_prog`` of failed demonstrations
+    correlated 0.07-0.23 with their true progress, against 0.8 for successful ones, and
+    imitating them with those weights made PF-AWR worse the longer it trained).
+    ``beta=None`` gives weight 1 to every demonstration: plain behaviour cloning of the
+    whole dataset through the same code path (the field still trains, so a BC checkpoint
+    carries a field too). One ``learn`` timestep is one gradient step.
 
     Paper: "Progress Field Reinforcement Learning" (PF-RL), Sec. "PF-RL Policy Optimization".
 
@@ -62,6 +68,8 @@ class PFAWR(BaseAlgorithm):
     :param field_kwargs: :class:`~pfrl_gym.progress.ProgressField` arguments (``hidden_dim``, ``expectile``, ...).
     :param normalize_weights: divide the clipped weights by their batch mean, so the policy's
         effective learning rate matches BC's (the paper uses the raw weights: default off).
+    :param imitate_failures: also imitate failed demonstrations, weighted by their ``A_prog``
+        towards the task prototype (PF-AWR only; BC imitates everything).
     :param max_grad_norm: policy gradient clipping.
     :param diagnostics_interval: gradient steps between VOC diagnostics (``progress/voc_*``).
     :param policy_kwargs: :class:`~pfrl_gym.algos.ChunkedPolicy` arguments.
@@ -83,6 +91,7 @@ class PFAWR(BaseAlgorithm):
         features: str = "policy",
         field_kwargs: dict[str, Any] | None = None,
         normalize_weights: bool = False,
+        imitate_failures: bool = False,
         max_grad_norm: float = 1.0,
         diagnostics_interval: int = 500,
         policy_kwargs: dict[str, Any] | None = None,
@@ -114,6 +123,7 @@ class PFAWR(BaseAlgorithm):
         self.features = features
         self.field_kwargs = dict(field_kwargs or {})
         self.normalize_weights = normalize_weights
+        self.imitate_failures = imitate_failures
         self.max_grad_norm = max_grad_norm
         self.diagnostics_interval = diagnostics_interval
         self.progress_field: ProgressField
@@ -130,9 +140,12 @@ class PFAWR(BaseAlgorithm):
             self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
         ).to(self.device)
         trajectories = [] if self.dataset is None else load_trajectories(self.dataset)
+        if any(t.actions is None for t in trajectories):
+            raise ValueError(
+                "PFAWR imitates actions, but the dataset has trajectories without actions: "
+                "collect it with collect_demos or build each Trajectory with actions=..."
+            )
         step_action_dim = trajectories[0].actions.shape[1] if trajectories else self.field_kwargs.get("_action_dim", 0)
-        if trajectories and any(t.actions is None for t in trajectories):
-            raise ValueError("PFAWR imitates actions, but the dataset has trajectories without actions")
         self.chunk_size = chunk_geometry(self.action_space, step_action_dim) if step_action_dim else 1
         self.progress_field = make_field(
             self.features,
@@ -151,8 +164,8 @@ class PFAWR(BaseAlgorithm):
 
     @property
     def encoder(self):
-        """What the field reads observations through: the policy trunk (no grad) or nothing."""
-        return self.policy.flat_encoder if self.features == "policy" else None
+        """What the field reads observations through: the policy trunk (no grad) or :class:`RawFeatures`."""
+        return self.policy.flat_encoder if self.features == "policy" else RawFeatures(self.observation_space)
 
     # ----------------------------------------------------------------- training
     def train_step(self) -> dict[str, float]:
@@ -167,24 +180,29 @@ class PFAWR(BaseAlgorithm):
         chunks = th.as_tensor(field.buffer.action_chunks(batch), device=self.device)
         losses = self.policy.imitation_loss(observations, chunks)
         metrics = {f"progress/{k}": v for k, v in pf_metrics.items()}
-        if self.beta is None:
-            weights = th.ones_like(losses)
-        else:
+        # eq. offline_awbc averages over the imitated samples: all for BC, successes only by default
+        imitated = th.ones_like(losses, dtype=th.bool)
+        weights = th.ones_like(losses)
+        if self.beta is not None:
+            if not self.imitate_failures:
+                imitated = th.as_tensor(batch.success, device=self.device)
             advantages = field.batch_advantages(batch, self.encoder).to(self.device)
             raw = th.exp(advantages / self.beta)
-            weights = raw.clamp(max=self.weight_max)
-            if self.normalize_weights:
-                weights = weights / weights.mean()
-            metrics.update(
-                {
-                    "progress/advantage_mean": float(advantages.mean()),
-                    "progress/advantage_std": float(advantages.std()),
-                    "train/weight_mean": float(weights.mean()),
-                    "train/weight_max": float(weights.max()),
-                    "train/weight_clipped_fraction": float((raw > self.weight_max).float().mean()),
-                }
-            )
-        loss = (weights * losses).mean()
+            weights = raw.clamp(max=self.weight_max) * imitated
+            if self.normalize_weights and imitated.any():
+                weights = weights / weights[imitated].mean()
+            metrics["train/imitated_fraction"] = float(imitated.float().mean())
+            if imitated.any():
+                metrics.update(
+                    {
+                        "progress/advantage_mean": float(advantages[imitated].mean()),
+                        "progress/advantage_std": float(advantages[imitated].std(correction=0)),
+                        "train/weight_mean": float(weights[imitated].mean()),
+                        "train/weight_max": float(weights[imitated].max()),
+                        "train/weight_clipped_fraction": float((raw[imitated] > self.weight_max).float().mean()),
+                    }
+                )
+        loss = (weights * losses).sum() / imitated.sum().clamp(min=1)
         self.policy.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)

@@ -15,7 +15,13 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
 from stable_baselines3.common.utils import configure_logger, update_learning_rate
 
-from pfrl_gym.algos.common import as_policy_trajectory, load_trajectories, make_field, progress_diagnostics
+from pfrl_gym.algos.common import (
+    RawFeatures,
+    as_policy_trajectory,
+    load_trajectories,
+    make_field,
+    progress_diagnostics,
+)
 from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory
@@ -229,7 +235,8 @@ class PFGRPO(BaseAlgorithm):
         return actions.cpu().numpy(), log_probs.cpu().numpy(), features.cpu().numpy()
 
     def _encoder(self):
-        return self.policy.flat_encoder if self.features == "policy" else None
+        """What the field reads stored observations through: the policy trunk (no grad) or :class:`RawFeatures`."""
+        return self.policy.flat_encoder if self.features == "policy" else RawFeatures(self.observation_space)
 
     def collect_and_score(self) -> tuple[list[GroupEpisode], RolloutStats, list[np.ndarray], dict[str, float]]:
         """One iteration's rollouts, field updates and per-step advantages ``A`` (eq. sim_advantage)."""
@@ -242,11 +249,10 @@ class PFGRPO(BaseAlgorithm):
         for _ in range(self.pf_updates_per_iteration):
             pf_metrics = field.update(self.pf_batch_size, self._encoder())
         # the features cached at rollout time are scored again: no second policy forward
-        scored = [
-            Trajectory(e.features if self.features == "policy" else e.observations, e.success, e.task)
-            for e in episodes
-        ]
-        progress = field.advantages(scored, encoder=None, stride=1) if self.lambda_prog else None
+        cached = self.features == "policy"
+        scored = [Trajectory(e.features if cached else e.observations, e.success, e.task) for e in episodes]
+        score_encoder = None if cached else self._encoder()
+        progress = field.advantages(scored, encoder=score_encoder, stride=1) if self.lambda_prog else None
         group_advantage = grpo_advantages(stats.successes).reshape(-1)
         advantages = []
         for j, episode in enumerate(episodes):
@@ -268,7 +274,7 @@ class PFGRPO(BaseAlgorithm):
                     ),
                 }
             )
-            metrics.update(progress_diagnostics(field, scored, encoder=None))
+            metrics.update(progress_diagnostics(field, scored, encoder=score_encoder))
         return episodes, stats, advantages, metrics
 
     # ------------------------------------------------------------------ update
