@@ -96,7 +96,9 @@ def as_policy_trajectory(trajectory: Trajectory, observation_space: spaces.Space
             "the dataset was collected on a different env"
         )
     flat = flatten_observations(observation_space, batch)
-    return Trajectory(flat, trajectory.success, trajectory.task, trajectory.actions, trajectory.instruction, trajectory.info)
+    return Trajectory(
+        flat, trajectory.success, trajectory.task, trajectory.actions, trajectory.instruction, trajectory.info
+    )
 
 
 def load_trajectories(dataset: str | os.PathLike | Sequence[Trajectory]) -> list[Trajectory]:

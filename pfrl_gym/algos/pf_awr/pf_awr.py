@@ -6,7 +6,6 @@ import os
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -43,11 +42,13 @@ class PFAWR(BaseAlgorithm):
 
     with ``A_prog`` of eq. progress_advantage (own terminal as the goal; prototypes are
     anchored on the successful demonstrations). Failed demonstrations train the field but,
-    by default, are not imitated (``imitate_failures``): offline they have no goal but the
-    task prototype, and the field is never trained to measure failure states against it
-    (on half-noisy PointReach the prototype-goal ``A_prog`` of failed demonstrations
-    correlated 0.07-0.23 with their true progress, against 0.8 for successful ones, and
-    imitating them with those weights made PF-AWR worse the longer it trained).
+    by default, are not imitated (``imitate_failures``): offline their only goal is the task
+    prototype (METHOD.md prescribes it for online failures), and no field loss measures
+    states against it. Measured on half-noisy PointReach (tests/test_pf_awr.py setting):
+    the prototype-goal ``A_prog`` of failed demonstrations correlated 0.07-0.23 with their
+    true progress (own-terminal ``A_prog`` of noisy successes: 0.8), and imitating failures
+    with those weights made PF-AWR degrade with training (deterministic success 0.70 at
+    500 steps, 0.48 at 1000; without them 0.70 and 0.70, BC 0.39 and 0.52).
     ``beta=None`` gives weight 1 to every demonstration: plain behaviour cloning of the
     whole dataset through the same code path (the field still trains, so a BC checkpoint
     carries a field too). One ``learn`` timestep is one gradient step.
@@ -263,5 +264,3 @@ class PFAWR(BaseAlgorithm):
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "progress_field"], []
-
-

@@ -1,0 +1,257 @@
+"""PF-GRPO (online PF-RL, eq. sim_advantage / eq. grpo): groups, the GRPO path, A_prog only, persistence, learning."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.logger import KVWriter, Logger
+
+from pfrl_gym.algos.groups import make_group_vec_env
+from pfrl_gym.algos.pf_awr import PFAWR
+from pfrl_gym.algos.pf_grpo import PFGRPO, grpo_advantages
+from pfrl_gym.data import Trajectory
+from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
+from pfrl_gym.wrappers.instruction import InstructionWrapper
+
+POINT_REACH = "pfrl_gym/PointReach-v0"
+H = 2
+#: a small, quick online configuration for the unit tests
+QUICK = dict(n_groups=2, group_size=4, pf_updates_per_iteration=5, pf_batch_size=64, n_epochs=2, batch_size=64)
+
+
+class Recorder(KVWriter):
+    """Keeps every dumped row of an SB3 logger."""
+
+    def __init__(self):
+        self.rows: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0):
+        self.rows.append(dict(key_values))
+
+    def close(self):
+        pass
+
+
+def parameters(model) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+
+@pytest.fixture(scope="module")
+def weak_bc(point_reach_demos, tmp_path_factory) -> str:
+    """A small instruction-conditioned BC checkpoint (150 steps), H = 2: it succeeds sometimes."""
+    env = ActionChunkWrapper(InstructionWrapper(gym.make(POINT_REACH)), H)
+    demos = [dataclasses.replace(t, instruction="reach the goal") for t in point_reach_demos[:20]]
+    bc = PFAWR(
+        "ChunkedPolicy",
+        env,
+        demos,
+        beta=None,
+        batch_size=64,
+        learning_rate=1e-3,
+        policy_kwargs=dict(trunk="mlp", d_model=16, mlp_hidden=(64, 64)),
+        field_kwargs=dict(hidden_dim=32),
+        seed=0,
+    )
+    path = tmp_path_factory.mktemp("bc") / "bc.zip"
+    bc.learn(150, log_interval=0).save(path)
+    return str(path)
+
+
+def quick_model(weak_bc, **kwargs) -> PFGRPO:
+    model = PFGRPO.from_pretrained(weak_bc, POINT_REACH, **{**QUICK, "seed": 0, **kwargs})
+    model.set_logger(Logger(None, []))
+    return model
+
+
+def test_grpo_advantage_is_zero_for_uniform_groups():
+    successes = np.array([[1, 1, 1, 1], [0, 0, 0, 0], [1, 0, 0, 0], [1, 1, 0, 0]], dtype=bool)
+    advantages = grpo_advantages(successes)
+    np.testing.assert_array_equal(advantages[:2], 0.0)
+    np.testing.assert_allclose(advantages[2], np.array([3.0, -1.0, -1.0, -1.0]) / np.sqrt(3.0), rtol=1e-5)
+    np.testing.assert_allclose(advantages[3], [1.0, 1.0, -1.0, -1.0], rtol=1e-5)
+    np.testing.assert_allclose(advantages[2:].mean(axis=1), 0.0, atol=1e-6)
+
+
+def test_groups_share_starts_and_runs_are_deterministic(weak_bc):
+    def run():
+        # sampling draws from torch's global generator, which the constructor seeds (as in SB3)
+        model = quick_model(weak_bc)
+        first_iteration = model.collect_and_score()
+        return first_iteration, parameters(model.learn(1500, log_interval=0)), model.iteration
+
+    (episodes, stats, advantages, _), trained, iterations = run()
+    starts = np.array([e.observations[0] for e in episodes]).reshape(2, 4, -1)
+    np.testing.assert_array_equal(starts, np.broadcast_to(starts[:, :1], starts.shape))  # same start per group
+    assert not np.array_equal(starts[0, 0], starts[1, 0])
+    assert len({e.observations[-1].tobytes() for e in episodes}) > 2  # but sampled rollouts differ
+    (again, stats_again, advantages_again, _), trained_again, iterations_again = run()
+    np.testing.assert_array_equal(stats.successes, stats_again.successes)
+    for a, b, x, y in zip(episodes, again, advantages, advantages_again, strict=True):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+        np.testing.assert_array_equal(x, y)
+    assert iterations == iterations_again >= 2
+    assert torch.equal(trained, trained_again)
+
+
+def test_lambda_zero_is_exactly_grpo(weak_bc):
+    model = quick_model(weak_bc, lambda_prog=0.0)
+    episodes, stats, advantages, _ = model.collect_and_score()
+    assert stats.successes.any() and not stats.successes.all()
+    # the advantage of every decision step is its group-normalised success
+    group_advantage = grpo_advantages(stats.successes).reshape(-1)
+    for j, (episode, advantage) in enumerate(zip(episodes, advantages, strict=True)):
+        np.testing.assert_array_equal(advantage, np.full(episode.num_steps, group_advantage[j], np.float32))
+    # ... and the update is the clipped surrogate of eq. grpo on it, step for step (hand-written here)
+    reference, before = copy.deepcopy(model.policy), parameters(model)
+    rng_state = torch.get_rng_state()
+    model.train(episodes, advantages)
+    assert not torch.equal(parameters(model), before)
+    torch.set_rng_state(rng_state)
+    observations = torch.as_tensor(np.concatenate([e.observations[:-1] for e in episodes]))
+    actions = torch.as_tensor(np.concatenate([e.actions for e in episodes]))
+    old_log_probs = torch.as_tensor(np.concatenate([e.log_probs for e in episodes]))
+    advantage = torch.as_tensor(np.repeat(group_advantage, [e.num_steps for e in episodes]))
+    for _ in range(model.n_epochs):
+        for index in torch.randperm(len(advantage)).split(model.batch_size):
+            log_prob = reference.evaluate_actions(observations[index], actions[index])[0]
+            ratio = torch.exp(log_prob - old_log_probs[index])
+            clipped = torch.clamp(ratio, 1 - 0.2, 1 + 0.28)
+            loss = -torch.min(ratio * advantage[index], clipped * advantage[index]).mean()
+            reference.optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(reference.parameters(), 1.0)
+            reference.optimizer.step()
+    for mine, theirs in zip(model.policy.parameters(), reference.parameters(), strict=True):
+        assert torch.equal(mine, theirs)
+
+
+def test_lambda_zero_ignores_the_field_and_lambda_one_does_not(weak_bc):
+    trained = {}
+    for name, kwargs in {
+        "grpo": dict(lambda_prog=0.0),
+        "grpo_no_field": dict(lambda_prog=0.0, pf_updates_per_iteration=0),
+        "pf_grpo": dict(lambda_prog=1.0),
+    }.items():
+        trained[name] = parameters(quick_model(weak_bc, **kwargs).learn(1500, log_interval=0))
+    assert torch.equal(trained["grpo"], trained["grpo_no_field"])
+    assert not torch.equal(trained["grpo"], trained["pf_grpo"])
+
+
+def test_progress_only_advantage(weak_bc):
+    model = quick_model(weak_bc, use_grpo_advantage=False, lambda_prog=2.0)
+    episodes, stats, advantages, metrics = model.collect_and_score()
+    cached = [Trajectory(e.features, e.success, e.task) for e in episodes]
+    progress = model.progress_field.advantages(cached, stride=1)
+    for advantage, expected in zip(advantages, progress, strict=True):
+        np.testing.assert_allclose(advantage, 2.0 * expected, rtol=1e-6)
+    # prototypes come from the BC demos, so failed rollouts are scored too: A_prog has signal where GRPO has none
+    assert model.progress_field.prototype_ready("point-reach") and metrics["progress/failures_scored"] == 1.0
+    failed = [a for a, e in zip(advantages, episodes, strict=True) if not e.success]
+    assert failed and all(np.abs(a).max() > 0 for a in failed)
+    with pytest.raises(ValueError, match="no advantage"):
+        quick_model(weak_bc, use_grpo_advantage=False, lambda_prog=0.0)
+
+
+def test_learn_logs(weak_bc):
+    model = quick_model(weak_bc)
+    recorder = Recorder()
+    model.set_logger(Logger(None, [recorder]))
+    model.learn(1000, log_interval=1)
+    assert len(recorder.rows) == model.iteration >= 2
+    for key in (
+        "rollout/success_rate",
+        "rollout/all_fail_groups",
+        "rollout/uniform_groups",
+        "progress/td_loss",
+        "progress/advantage_mean",
+        "progress/voc_success",
+        "train/approx_kl",
+        "train/clip_fraction",
+        "train/policy_loss",
+        "time/fps",
+    ):
+        values = [row[key] for row in recorder.rows if key in row]
+        assert values and np.isfinite(values).all(), key
+    assert recorder.rows[-1]["time/total_timesteps"] == model.num_timesteps
+
+
+def test_save_load_resume(weak_bc, tmp_path):
+    model = quick_model(weak_bc)
+    model.learn(1000, log_interval=0)
+    saved_iteration, saved_steps = model.iteration, model.num_timesteps
+    model.save(tmp_path / "grpo.zip")
+    loaded = PFGRPO.load(tmp_path / "grpo.zip", device="cpu")
+    assert (loaded.iteration, loaded.num_timesteps, loaded.chunk_size) == (saved_iteration, saved_steps, H)
+    assert torch.equal(parameters(loaded), parameters(model))
+    field, loaded_field = model.progress_field, loaded.progress_field
+    assert loaded_field.num_updates == field.num_updates == 150 + 5 * saved_iteration  # BC steps + online
+    assert len(loaded_field.buffer) == len(field.buffer) == 20 + 8 * saved_iteration  # demos + rollouts
+    rows = field.buffer.num_steps
+    np.testing.assert_array_equal(loaded_field.buffer.observations[:rows], field.buffer.observations[:rows])
+    stored = [Trajectory(o, ok, task) for o, ok, task in field.buffer.trajectories()]
+    before, after = field.advantages(stored, model._encoder()), loaded_field.advantages(stored, loaded._encoder())
+    for x, y in zip(before, after, strict=True):
+        np.testing.assert_array_equal(x, y)
+    # more learning continues the iteration counter, hence the groups' reset seeds
+    loaded.set_logger(Logger(None, []))
+    loaded.learn(1, log_interval=0, reset_num_timesteps=False)
+    assert loaded.iteration == saved_iteration + 1 and loaded.num_timesteps > saved_steps
+    np.testing.assert_array_equal(loaded.group_env.group_seeds, loaded.group_env.iteration_seeds(saved_iteration))
+    assert len(loaded.progress_field.buffer) == len(field.buffer) + 8
+
+
+def test_from_pretrained_rejects_another_env(weak_bc):
+    plain = make_group_vec_env(POINT_REACH, 2, 4, chunk_size=H, instruction=False)
+    with pytest.raises(ValueError, match="same env id"):
+        PFGRPO.from_pretrained(weak_bc, plain)
+
+
+def held_out_success(policy, deterministic: bool, n_episodes: int = 100) -> float:
+    """Success over ``n_episodes`` held-out starts (seeds 10000, 10001, ...), sampled with a fixed generator."""
+    evaluation = make_group_vec_env(POINT_REACH, n_episodes, 1, chunk_size=H, seed=10_000, instruction=False)
+
+    def act(observations):
+        with torch.no_grad():
+            actions, log_probs, _ = policy.forward(observations, deterministic=deterministic)
+        return actions.numpy(), log_probs.numpy(), None
+
+    rng_state = torch.get_rng_state()
+    torch.manual_seed(1)
+    try:
+        return evaluation.collect_episodes(act, iteration=0, terminal_features=False)[1].success_rate
+    finally:
+        torch.set_rng_state(rng_state)
+
+
+def test_pf_grpo_raises_success_from_weak_bc(point_reach_demos, tmp_path):
+    """From a 100-step BC policy (state observations), 20k env steps of PF-GRPO raise held-out success."""
+    env = ActionChunkWrapper(gym.make(POINT_REACH), H)
+    bc = PFAWR(
+        "ChunkedPolicy",
+        env,
+        point_reach_demos[:40],
+        beta=None,
+        batch_size=64,
+        learning_rate=1e-3,
+        policy_kwargs=dict(trunk="mlp"),
+        field_kwargs=dict(hidden_dim=128),
+        seed=0,
+    )
+    bc.learn(100, log_interval=0).save(tmp_path / "bc.zip")
+    before = held_out_success(bc.policy, deterministic=False), held_out_success(bc.policy, deterministic=True)
+    groups = make_group_vec_env(POINT_REACH, 4, 8, chunk_size=H, seed=0, instruction=False)
+    model = PFGRPO.from_pretrained(tmp_path / "bc.zip", groups, lambda_prog=1.0, seed=0)
+    recorder = Recorder()
+    model.set_logger(Logger(None, [recorder]))
+    model.learn(20_000, log_interval=1)
+    after = held_out_success(model.policy, deterministic=False), held_out_success(model.policy, deterministic=True)
+    rollout = [row["rollout/success_rate"] for row in recorder.rows]
+    assert after[0] > before[0] + 0.1, (before, after)
+    assert after[1] >= before[1], (before, after)
+    assert np.mean(rollout[-4:]) > np.mean(rollout[:2]) + 0.05, rollout
