@@ -349,7 +349,7 @@ class GroupRolloutEnv:
         """
         self.reset(iteration)
         observations = self._obs
-        max_steps = int(math.ceil(self.horizons.max() / self._chunk_size()))
+        max_steps = int(math.ceil(self.horizons.max() / self.chunk_size))
         flat = np.zeros((self.num_envs, max_steps + 1, self.flat_dim), dtype=np.float32)
         actions = np.zeros((self.num_envs, max_steps, self.action_dim), dtype=np.float32)
         log_probs = np.zeros((self.num_envs, max_steps), dtype=np.float32)
@@ -392,8 +392,9 @@ class GroupRolloutEnv:
         )
         return episodes, stats
 
-    def _chunk_size(self) -> int:
-        """Smallest env-steps-per-decision of the members (1 for an env without ActionChunkWrapper)."""
+    @property
+    def chunk_size(self) -> int:
+        """``H``: smallest env steps per decision of the members (1 for an env without ActionChunkWrapper)."""
         sizes = []
         for env in self.envs:
             try:

@@ -166,7 +166,7 @@ class PFGRPO(BaseAlgorithm):
                 env_kwargs=self.env_kwargs,
             )
         self.n_groups, self.group_size = self.group_env.n_groups, self.group_env.group_size
-        self.chunk_size = self.group_env._chunk_size()  # the members' ActionChunkWrapper H
+        self.chunk_size = self.group_env.chunk_size  # the members' ActionChunkWrapper H
         return self.group_env
 
     def _setup_model(self) -> None:
