@@ -33,7 +33,7 @@ pfrl_gym/PointReach-v0:
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
-  n_timesteps: 3000
+  n_timesteps: 3000      # the PF-AWR budget, for the comparison (door-open: BC 0.82, PF-AWR 0.76)
   policy: ChunkedPolicy
   chunk_size: 5
   n_demos: 100

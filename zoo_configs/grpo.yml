@@ -40,7 +40,7 @@ pfrl_gym/PointReach-v0:
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 1e5  # the same budget as PF-GRPO, for the comparison
   policy: ChunkedPolicy
   chunk_size: 5
   n_groups: 4

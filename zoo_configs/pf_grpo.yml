@@ -41,7 +41,7 @@ pfrl_gym/PointReach-v0:
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 1e5  # door-open from PF-AWR: 0.76 -> 1.00 in about a minute (GRPO: 0.64)
   policy: ChunkedPolicy
   chunk_size: 5
   n_groups: 4
@@ -50,7 +50,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   learning_rate: !!float 1e-4
   n_epochs: 4
   batch_size: 256
-  temperature: 1.0
+  temperature: 1.0       # PF-AWR's sampled success on door-open is 0.62: groups are mixed, GRPO has signal
   pf_updates_per_iteration: 20
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}

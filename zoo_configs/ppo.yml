@@ -19,6 +19,8 @@ pfrl_gym/PointReach-v0:
   gamma: 0.99
   ent_coef: 0.0
 
+# NOT measured here (1e6 env steps take hours on 2 cores): common starting values, so that the
+# baselines run on the same tasks and env kwargs.
 # Meta-World v3 (MT10 tasks), Meta-World's dense shaped reward (reward_type: dense, in [0, 10]),
 # 500-step episodes that end at success.
 pfrl_gym/MetaWorld-reach-v3: &metaworld

@@ -22,6 +22,8 @@ pfrl_gym/PointReach-v0:
   gradient_steps: 1
   ent_coef: auto
 
+# NOT measured here (1e6 env steps take hours on 2 cores): common starting values, so that the
+# baselines run on the same tasks and env kwargs.
 # Meta-World v3 (MT10 tasks), Meta-World's dense shaped reward, 500-step episodes that end at success.
 pfrl_gym/MetaWorld-reach-v3: &metaworld
   n_timesteps: !!float 1e6
