@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from stable_baselines3.common.logger import KVWriter
 
 import pfrl_gym  # noqa: F401  (registers env ids)
 from pfrl_gym.data import Trajectory
@@ -42,3 +43,16 @@ def point_reach_demos() -> list[Trajectory]:
     """60 expert episodes, half of them with heavy action noise (many of those fail)."""
     env = gym.make(POINT_REACH)
     return [rollout_expert(env, 0.0 if i % 2 == 0 else 3.0, seed=i) for i in range(60)]
+
+
+class Recorder(KVWriter):
+    """Keeps every dumped row of an SB3 logger."""
+
+    def __init__(self):
+        self.rows: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0):
+        self.rows.append(dict(key_values))
+
+    def close(self):
+        pass

@@ -8,7 +8,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from stable_baselines3.common.logger import KVWriter, Logger
+from conftest import Recorder
+from stable_baselines3.common.logger import Logger
 
 from pfrl_gym.algos.common import RawFeatures
 from pfrl_gym.algos.groups import make_group_vec_env
@@ -20,19 +21,6 @@ from pfrl_gym.wrappers.instruction import InstructionWrapper, tokenize_instructi
 POINT_REACH = "pfrl_gym/PointReach-v0"
 H = 2
 SMALL = dict(batch_size=32, policy_kwargs=dict(trunk="mlp", mlp_hidden=(64, 64)), field_kwargs=dict(hidden_dim=32))
-
-
-class Recorder(KVWriter):
-    """Keeps every dumped row of an SB3 logger."""
-
-    def __init__(self):
-        self.rows: list[dict] = []
-
-    def write(self, key_values, key_excluded, step=0):
-        self.rows.append(dict(key_values))
-
-    def close(self):
-        pass
 
 
 def state_env() -> gym.Env:

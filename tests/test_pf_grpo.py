@@ -9,7 +9,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from stable_baselines3.common.logger import KVWriter, Logger
+from conftest import Recorder
+from stable_baselines3.common.logger import Logger
 
 from pfrl_gym.algos.groups import make_group_vec_env
 from pfrl_gym.algos.pf_awr import PFAWR
@@ -22,19 +23,6 @@ POINT_REACH = "pfrl_gym/PointReach-v0"
 H = 2
 #: a small, quick online configuration for the unit tests
 QUICK = dict(n_groups=2, group_size=4, pf_updates_per_iteration=5, pf_batch_size=64, n_epochs=2, batch_size=64)
-
-
-class Recorder(KVWriter):
-    """Keeps every dumped row of an SB3 logger."""
-
-    def __init__(self):
-        self.rows: list[dict] = []
-
-    def write(self, key_values, key_excluded, step=0):
-        self.rows.append(dict(key_values))
-
-    def close(self):
-        pass
 
 
 def parameters(model) -> torch.Tensor:
