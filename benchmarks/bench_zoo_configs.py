@@ -171,15 +171,22 @@ def section_online(args) -> list[dict]:
 
 def section_pipeline(args) -> list[dict]:
     env_id = f"pfrl_gym/MetaWorld-{args.tasks[0]}"
-    with tempfile.TemporaryDirectory() as logs:
-        command = [sys.executable, "-m", "pfrl_gym.zoo.cli", "pipeline", "--env", env_id, "-f", logs]
-        started = time.perf_counter()
-        output = subprocess.run(command, capture_output=True, text=True, check=True).stdout
-        seconds = time.perf_counter() - started
-    lines = [line for line in output.splitlines() if "success" in line]
-    row = {"env": env_id, "command": f"pfrl-zoo pipeline --env {env_id}", "wall_s": round(seconds, 1), "lines": lines}
-    print(json.dumps(row), flush=True)
-    return [row]
+    rows = []
+    for seed in args.seeds:
+        with tempfile.TemporaryDirectory() as logs:
+            command = ["pfrl-zoo", "pipeline", "--env", env_id, "--seed", str(seed)]
+            started = time.perf_counter()
+            output = subprocess.run(
+                [sys.executable, "-m", "pfrl_gym.zoo.cli", *command[1:], "-f", logs],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout
+            seconds = time.perf_counter() - started
+        lines = [line.strip() for line in output.splitlines() if "success rate" in line or "before online" in line]
+        rows.append({"command": " ".join(command), "wall_s": round(seconds, 1), "output": "<br>".join(lines)})
+        print(json.dumps(rows[-1]), flush=True)
+    return rows
 
 
 def section_sb3(args) -> list[dict]:
@@ -230,6 +237,7 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=["push-v3"], help="Meta-World tasks (without the prefix)")
     parser.add_argument("--steps", type=int, default=-1, help="offline gradient steps (-1: the config's)")
     parser.add_argument("--online-steps", type=int, default=-1, help="online env steps (-1: the config's)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds of the pipeline section")
     args = parser.parse_args()
     torch.set_num_threads(1)
     results = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}

@@ -273,6 +273,7 @@ def test_online_algorithms_start_from_offline_runs(root, awr_run, bc_run, algo, 
         "2",
         "--save-freq",
         "20",
+        "-P",  # the progress bar counts env steps, not PF-GRPO's callback calls
         "-params",
         *GRPO_SMALL,
         cwd=root,

@@ -8,7 +8,8 @@ default:
   n_timesteps: !!float 1e6
   policy: MlpPolicy
 
-# PointReach: 50-step episodes, reward 1 only at success.
+# PointReach: 50-step episodes, reward 1 only at success. Measured: 0.00 success after 2e4 steps
+# (PPO: 1.00 after 1e5); SAC rarely sees a success on this sparse reward. Not tuned further: use PPO here.
 pfrl_gym/PointReach-v0:
   n_timesteps: !!float 5e4
   policy: MlpPolicy

@@ -34,6 +34,7 @@ __all__ = [
     "RunConfig",
     "ZOO_KEYS",
     "config_dir",
+    "constructor_keys",
     "model_kwargs",
     "resolve_config",
 ]

@@ -31,6 +31,7 @@ from pfrl_gym.zoo.config import RunConfig, model_kwargs, resolve_config
 from pfrl_gym.zoo.envs import EnvSetup, check_env_id, evaluation_seeds, make_training_env
 from pfrl_gym.zoo.errors import ZooError
 from pfrl_gym.zoo.evaluation import EvalResult, SuccessEvalCallback, load_evaluations
+from pfrl_gym.zoo.progress_bar import TimestepProgressBar
 from pfrl_gym.zoo.runs import Run, TrainOptions, new_run
 
 __all__ = ["TrainResult", "env_setup", "resume", "train"]
@@ -171,8 +172,8 @@ def check_model_spaces(model_path: Path, env: Any, what: str) -> None:
 def _callbacks(
     options: TrainOptions, run: Run, setup: EnvSetup, resume_step: int | None
 ) -> tuple[list[BaseCallback], SuccessEvalCallback | None]:
-    """Evaluation first, then checkpoints: a checkpoint at an evaluation step includes that evaluation."""
-    callbacks: list[BaseCallback] = []
+    """Progress bar, evaluation, then checkpoints (a checkpoint at an evaluation step includes that evaluation)."""
+    callbacks: list[BaseCallback] = [TimestepProgressBar(run.config.n_timesteps)] if options.progress else []
     eval_callback = None
     if options.eval_freq > 0:
         eval_env = setup.make()
@@ -209,7 +210,6 @@ def _learn(
         model.learn(
             remaining,
             callback=CallbackList(callbacks),
-            progress_bar=options.progress,
             reset_num_timesteps=resume_step is None,
         )
     except KeyboardInterrupt:
