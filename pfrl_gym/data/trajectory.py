@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Trajectory", "check_finite"]
+__all__ = ["Trajectory", "check_finite", "decision_rows"]
 
 TaskKey = int | str
 
@@ -21,6 +21,12 @@ def check_finite(array: np.ndarray, what: str) -> None:
             f"{what} contains NaN or inf (first at index {index}, value {array[index]}); "
             "check the env's observations or the encoder for diverging values."
         )
+
+
+def decision_rows(num_rows: int, stride: int) -> np.ndarray:
+    """Rows ``0, H, 2H, ...`` of a step-level sequence plus its terminal: one row per executed chunk."""
+    rows = np.arange(0, num_rows, stride)
+    return rows if rows[-1] == num_rows - 1 else np.append(rows, num_rows - 1)
 
 
 @dataclass

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from pfrl_gym.data.buffer import TrajectoryBuffer, TupleBatch
-from pfrl_gym.data.trajectory import TaskKey, Trajectory, check_finite
+from pfrl_gym.data.trajectory import TaskKey, Trajectory, check_finite, decision_rows
 from pfrl_gym.progress.baselines import DirectScalarHead, MLPReadoutHead
 from pfrl_gym.progress.head import ProgressFieldHead, ValueHead
 from pfrl_gym.progress.losses import (
@@ -238,10 +238,7 @@ class ProgressField:
         for task in old.tasks:
             self.buffer.task_index(task)
         for observations, success, task in old.trajectories():
-            rows = np.arange(0, len(observations), stride)
-            if rows[-1] != len(observations) - 1:
-                rows = np.append(rows, len(observations) - 1)
-            self.buffer.add(Trajectory(observations[rows], success, task))
+            self.buffer.add(Trajectory(observations[decision_rows(len(observations), stride)], success, task))
 
     # ------------------------------------------------------------------ features
     def _features(self, observations: np.ndarray | torch.Tensor, encoder: Encoder | None) -> torch.Tensor:

@@ -24,7 +24,7 @@ from pfrl_gym.algos.common import (
 )
 from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
 from pfrl_gym.algos.policies import ChunkedPolicy
-from pfrl_gym.data.trajectory import Trajectory
+from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField
 
 __all__ = ["PFGRPO", "grpo_advantages"]
@@ -199,9 +199,7 @@ class PFGRPO(BaseAlgorithm):
             return
         for trajectory in load_trajectories(demos):
             flat = as_policy_trajectory(trajectory, self.observation_space)
-            rows = np.arange(0, len(flat.observations), self.chunk_size)
-            if rows[-1] != len(flat.observations) - 1:
-                rows = np.append(rows, len(flat.observations) - 1)
+            rows = decision_rows(len(flat.observations), self.chunk_size)
             self.progress_field.add(Trajectory(flat.observations[rows], flat.success, flat.task))
 
     @classmethod
