@@ -119,16 +119,40 @@ def test_lambda_zero_is_exactly_grpo(weak_bc):
         assert torch.equal(mine, theirs)
 
 
-def test_lambda_zero_ignores_the_field_and_lambda_one_does_not(weak_bc):
-    trained = {}
+def test_lambda_zero_does_no_field_work_and_training_the_field_changes_nothing(weak_bc):
+    trained, fields = {}, {}
     for name, kwargs in {
         "grpo": dict(lambda_prog=0.0),
-        "grpo_no_field": dict(lambda_prog=0.0, pf_updates_per_iteration=0),
+        "grpo_field": dict(lambda_prog=0.0, train_field=True),
         "pf_grpo": dict(lambda_prog=1.0),
     }.items():
-        trained[name] = parameters(quick_model(weak_bc, **kwargs).learn(1500, log_interval=0))
-    assert torch.equal(trained["grpo"], trained["grpo_no_field"])
+        model = quick_model(weak_bc, **kwargs)
+        start = (model.progress_field.num_updates, len(model.progress_field.buffer))
+        trained[name] = parameters(model.learn(1500, log_interval=0))
+        fields[name] = (start, (model.progress_field.num_updates, len(model.progress_field.buffer)), model.iteration)
+    (updates, stored), after, _ = fields["grpo"]
+    assert after == (updates, stored)  # plain GRPO neither adds rollouts to the field nor updates it
+    for name in ("grpo_field", "pf_grpo"):
+        _, (updates_now, stored_now), iterations = fields[name]
+        assert (updates_now, stored_now) == (updates + 5 * iterations, stored + 8 * iterations), name
+    assert torch.equal(trained["grpo"], trained["grpo_field"])  # the field it trains is read by nothing
     assert not torch.equal(trained["grpo"], trained["pf_grpo"])
+
+
+def test_phase_seconds_and_grpo_metrics(weak_bc):
+    phases = ("rollout", "field_update", "scoring", "diagnostics")
+    for kwargs, expected in (
+        (dict(lambda_prog=0.0), ("rollout",)),
+        (dict(lambda_prog=0.0, train_field=True), phases),
+        (dict(lambda_prog=1.0), phases),
+    ):
+        metrics = quick_model(weak_bc, **kwargs).collect_and_score()[3]
+        timed = {key for key in metrics if key.startswith("time/")}
+        assert timed == {f"time/{phase}_s" for phase in expected}, kwargs
+        assert all(metrics[key] >= 0 for key in timed)
+        has_voc = "progress/voc_success" in metrics or "progress/voc_failure" in metrics
+        assert has_voc == (len(expected) > 1), kwargs
+        assert ("progress/advantage_mean" in metrics) == (kwargs["lambda_prog"] != 0), kwargs
 
 
 def test_progress_only_advantage(weak_bc):
@@ -163,6 +187,9 @@ def test_learn_logs(weak_bc):
         "train/clip_fraction",
         "train/policy_loss",
         "time/fps",
+        "time/rollout_s",
+        "time/field_update_s",
+        "time/policy_update_s",
     ):
         values = [row[key] for row in recorder.rows if key in row]
         assert values and np.isfinite(values).all(), key

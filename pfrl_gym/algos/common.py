@@ -137,13 +137,22 @@ def make_field(
 
 
 def progress_diagnostics(
-    field: ProgressField, trajectories: Sequence[Trajectory], encoder, prefix: str = "progress"
+    field: ProgressField,
+    trajectories: Sequence[Trajectory],
+    encoder,
+    prefix: str = "progress",
+    values: Sequence[np.ndarray | None] | None = None,
 ) -> dict[str, float]:
-    """Mean value-order correlation of the field on successful and on failed trajectories."""
+    """Mean value-order correlation of the field on successful and on failed trajectories.
+
+    :param values: ``field.trajectory_values(trajectories, encoder)`` when the caller has
+        them already (PF-GRPO scores the same rollouts): skips a second forward.
+    """
+    if values is None:
+        values = field.trajectory_values(trajectories, encoder)
     metrics: dict[str, float] = {}
     for label, wanted in (("voc_success", True), ("voc_failure", False)):
-        chosen = [t for t in trajectories if t.success == wanted]
-        values = [v for v in field.trajectory_values(chosen, encoder) if v is not None]
-        if values:
-            metrics[f"{prefix}/{label}"] = float(np.mean([value_order_correlation(v) for v in values]))
+        chosen = [v for t, v in zip(trajectories, values, strict=True) if t.success == wanted and v is not None]
+        if chosen:
+            metrics[f"{prefix}/{label}"] = float(np.mean([value_order_correlation(v) for v in chosen]))
     return metrics

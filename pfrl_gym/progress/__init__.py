@@ -8,7 +8,7 @@
 """
 
 from pfrl_gym.progress.baselines import DirectScalarHead, MLPReadoutHead
-from pfrl_gym.progress.field import ABLATIONS, LOSS_TERMS, ProgressField, ProgressFieldConfig
+from pfrl_gym.progress.field import ABLATIONS, LOSS_TERMS, ProgressField, ProgressFieldConfig, advantages_from_values
 from pfrl_gym.progress.head import ProgressFieldHead, ValueHead
 from pfrl_gym.progress.metrics import value_order_correlation
 from pfrl_gym.progress.prototypes import GoalPrototypes
@@ -23,5 +23,6 @@ __all__ = [
     "ProgressFieldConfig",
     "ProgressFieldHead",
     "ValueHead",
+    "advantages_from_values",
     "value_order_correlation",
 ]

@@ -38,7 +38,7 @@ from pfrl_gym.progress.losses import (
 )
 from pfrl_gym.progress.prototypes import GoalPrototypes
 
-__all__ = ["ProgressField", "ProgressFieldConfig", "LOSS_TERMS", "ABLATIONS", "Encoder"]
+__all__ = ["ProgressField", "ProgressFieldConfig", "LOSS_TERMS", "ABLATIONS", "Encoder", "advantages_from_values"]
 
 Encoder = Callable[[torch.Tensor], torch.Tensor]
 
@@ -441,15 +441,8 @@ class ProgressField:
         Goals as in :meth:`trajectory_values`; a failure without a task prototype gets zeros.
         """
         stride = self.chunk_size if stride is None else int(stride)
-        results = []
-        for trajectory, values in zip(trajectories, self.trajectory_values(trajectories, encoder), strict=True):
-            steps = trajectory.num_steps
-            if values is None:
-                results.append(np.zeros(steps, dtype=np.float32))
-                continue
-            t = np.arange(steps)
-            results.append((-1.0 + values[np.minimum(t + stride, steps)] - values[t]).astype(np.float32))
-        return results
+        values = self.trajectory_values(trajectories, encoder)
+        return advantages_from_values(values, [t.num_steps for t in trajectories], stride)
 
     def advantage(
         self,
@@ -562,6 +555,26 @@ class ProgressField:
 
 
 # ---------------------------------------------------------------------- helpers
+def advantages_from_values(
+    values: Sequence[np.ndarray | None], num_steps: Sequence[int], stride: int
+) -> list[np.ndarray]:
+    """eq. progress_advantage from :meth:`ProgressField.trajectory_values` output, without another forward.
+
+    ``A_t = -1 + V_bar[min(t + stride, T)] - V_bar[t]`` for ``t = 0 .. T-1``; a trajectory
+    whose values are ``None`` (a failure without a task prototype) gets ``T`` zeros.
+    Callers that need both the values (e.g. for VOC) and the advantages embed once.
+    """
+    results = []
+    for trajectory_values, steps in zip(values, num_steps, strict=True):
+        if trajectory_values is None:
+            results.append(np.zeros(steps, dtype=np.float32))
+            continue
+        t = np.arange(steps)
+        next_values = trajectory_values[np.minimum(t + stride, steps)]
+        results.append((-1.0 + next_values - trajectory_values[t]).astype(np.float32))
+    return results
+
+
 def _resolve_losses(losses: Sequence[str] | str | None, supports_contrastive: bool) -> tuple[str, ...]:
     if losses is None:
         return tuple(t for t in LOSS_TERMS if supports_contrastive or t != "con")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import copy
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any, ClassVar
 
 import numpy as np
@@ -25,7 +26,7 @@ from pfrl_gym.algos.common import (
 from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
-from pfrl_gym.progress import ProgressField
+from pfrl_gym.progress import ProgressField, advantages_from_values
 
 __all__ = ["PFGRPO", "grpo_advantages"]
 
@@ -60,6 +61,14 @@ class PFGRPO(BaseAlgorithm):
     ``use_grpo_advantage=False`` is the "A_prog only" ablation. One ``learn`` timestep
     is one env step; callbacks are called once per iteration.
 
+    Plain GRPO (``lambda_prog=0``) does no Progress-Field work per iteration (no buffer
+    adds, field updates, scoring or VOC), so its wall clock is GRPO's own; the field is
+    kept, unchanged, for ``save``/``load``. ``train_field=True`` trains and diagnoses it
+    anyway (its VOC on GRPO's rollouts), without changing the policy update. Every
+    iteration logs its phases' seconds (``time/rollout_s``, ``time/field_update_s``,
+    ``time/scoring_s``, ``time/diagnostics_s``, ``time/policy_update_s``);
+    ``benchmarks/online_overhead.md`` measures PF-GRPO against GRPO with them.
+
     :param policy: ``"ChunkedPolicy"`` or a policy class.
     :param env: an env id, a list of env ids (one task per group, round-robin), or a
         ready :class:`~pfrl_gym.algos.groups.GroupRolloutEnv`.
@@ -80,6 +89,9 @@ class PFGRPO(BaseAlgorithm):
     :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
     :param pf_updates_per_iteration: field updates per iteration.
     :param pf_batch_size: field batch size.
+    :param train_field: add rollouts to the field and train it every iteration; ``None``
+        (default) does so exactly when ``lambda_prog != 0`` (the only reader of the field).
+        ``True`` with ``lambda_prog=0`` keeps a GRPO run's field learning, for diagnostics.
     :param features: ``"policy"`` (trunk readout) or ``"raw"`` (flat observations) for the field.
     :param demos: offline demonstrations kept in the field's buffer (dataset path/id or trajectories).
     :param progress_field: a field to continue from (e.g. a PF-AWR run's); built here if ``None``.
@@ -111,6 +123,7 @@ class PFGRPO(BaseAlgorithm):
         temperature: float = 1.0,
         pf_updates_per_iteration: int = 50,
         pf_batch_size: int = 256,
+        train_field: bool | None = None,
         features: str = "policy",
         demos: str | os.PathLike | Sequence[Trajectory] | None = None,
         progress_field: ProgressField | None = None,
@@ -144,6 +157,7 @@ class PFGRPO(BaseAlgorithm):
         self.max_grad_norm, self.kl_coef, self.ent_coef = max_grad_norm, kl_coef, ent_coef
         self.temperature = temperature
         self.pf_updates_per_iteration, self.pf_batch_size = pf_updates_per_iteration, pf_batch_size
+        self.train_field = train_field
         self.features = features
         self.field_kwargs = dict(field_kwargs or {})
         self.iteration = 0
@@ -236,21 +250,36 @@ class PFGRPO(BaseAlgorithm):
         """What the field reads stored observations through: the policy trunk (no grad) or :class:`RawFeatures`."""
         return self.policy.flat_encoder if self.features == "policy" else RawFeatures(self.observation_space)
 
+    @property
+    def trains_field(self) -> bool:
+        """Whether iterations add rollouts to the field and update it (``train_field``, else ``lambda_prog != 0``)."""
+        return self.lambda_prog != 0 if self.train_field is None else bool(self.train_field)
+
     def collect_and_score(self) -> tuple[list[GroupEpisode], RolloutStats, list[np.ndarray], dict[str, float]]:
-        """One iteration's rollouts, field updates and per-step advantages ``A`` (eq. sim_advantage)."""
+        """One iteration's rollouts, field updates and per-step advantages ``A`` (eq. sim_advantage).
+
+        The returned metrics hold each phase's seconds (``time/<phase>_s``).
+        """
         self.policy.set_training_mode(False)
-        episodes, stats = self.group_env.collect_episodes(self._act, self.iteration)
-        field = self.progress_field
-        for episode in episodes:
-            field.add(Trajectory(episode.observations, episode.success, episode.task))
-        pf_metrics: dict[str, float] = {}
-        for _ in range(self.pf_updates_per_iteration):
-            pf_metrics = field.update(self.pf_batch_size, self._encoder())
-        # the features cached at rollout time are scored again: no second policy forward
-        cached = self.features == "policy"
-        scored = [Trajectory(e.features if cached else e.observations, e.success, e.task) for e in episodes]
-        score_encoder = None if cached else self._encoder()
-        progress = field.advantages(scored, encoder=score_encoder, stride=1) if self.lambda_prog else None
+        metrics: dict[str, float] = {}
+        with _timed(metrics, "rollout"):
+            episodes, stats = self.group_env.collect_episodes(self._act, self.iteration)
+        progress: list[np.ndarray] | None = None
+        if self.trains_field:
+            with _timed(metrics, "field_update"):
+                metrics.update(self._update_field(episodes))
+            with _timed(metrics, "scoring"):
+                # the features cached at rollout time are scored again: no second policy forward
+                cached = self.features == "policy"
+                scored = [Trajectory(e.features if cached else e.observations, e.success, e.task) for e in episodes]
+                score_encoder = None if cached else self._encoder()
+                values = self.progress_field.trajectory_values(scored, score_encoder)
+                if self.lambda_prog:
+                    progress = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
+            with _timed(metrics, "diagnostics"):
+                if progress is not None:
+                    metrics.update(self._progress_metrics(episodes, progress))
+                metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
         group_advantage = grpo_advantages(stats.successes).reshape(-1)
         advantages = []
         for j, episode in enumerate(episodes):
@@ -260,20 +289,28 @@ class PFGRPO(BaseAlgorithm):
             if progress is not None:
                 advantage += self.lambda_prog * progress[j]
             advantages.append(advantage)
-        metrics = {f"progress/{k}": v for k, v in pf_metrics.items()}
-        if progress is not None:
-            flat_progress = np.concatenate(progress)
-            metrics.update(
-                {
-                    "progress/advantage_mean": float(flat_progress.mean()),
-                    "progress/advantage_std": float(flat_progress.std()),
-                    "progress/failures_scored": float(
-                        np.mean([field.prototype_ready(e.task) for e in episodes if not e.success] or [1.0])
-                    ),
-                }
-            )
-            metrics.update(progress_diagnostics(field, scored, encoder=score_encoder))
         return episodes, stats, advantages, metrics
+
+    def _update_field(self, episodes: Sequence[GroupEpisode]) -> dict[str, float]:
+        """Add the rollouts to the field's buffer, then ``pf_updates_per_iteration`` steps on eq. pf_loss."""
+        field = self.progress_field
+        for episode in episodes:
+            field.add(Trajectory(episode.observations, episode.success, episode.task))
+        pf_metrics: dict[str, float] = {}
+        encoder = self._encoder()
+        for _ in range(self.pf_updates_per_iteration):
+            pf_metrics = field.update(self.pf_batch_size, encoder)
+        return {f"progress/{k}": v for k, v in pf_metrics.items()}
+
+    def _progress_metrics(self, episodes: Sequence[GroupEpisode], progress: Sequence[np.ndarray]) -> dict[str, float]:
+        """Statistics of ``A_prog`` and the share of failed rollouts it could score (their task has a prototype)."""
+        flat_progress = np.concatenate(progress)
+        failed = [self.progress_field.prototype_ready(e.task) for e in episodes if not e.success]
+        return {
+            "progress/advantage_mean": float(flat_progress.mean()),
+            "progress/advantage_std": float(flat_progress.std()),
+            "progress/failures_scored": float(np.mean(failed or [1.0])),
+        }
 
     # ------------------------------------------------------------------ update
     def train(self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray]) -> dict[str, float]:
@@ -352,7 +389,8 @@ class PFGRPO(BaseAlgorithm):
         while self.num_timesteps < total_timesteps:
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             episodes, stats, advantages, metrics = self.collect_and_score()
-            metrics.update(self.train(episodes, advantages))
+            with _timed(metrics, "policy_update"):
+                metrics.update(self.train(episodes, advantages))
             metrics.update(stats.as_dict())
             self.num_timesteps += stats.total_env_steps
             self.iteration += 1
@@ -403,3 +441,13 @@ class PFGRPO(BaseAlgorithm):
         model._setup_model()
         model.set_parameters(params, exact_match=True, device=device)
         return model
+
+
+@contextmanager
+def _timed(metrics: dict[str, float], phase: str) -> Iterator[None]:
+    """Record the wall-clock seconds of the ``with`` block as ``metrics["time/<phase>_s"]``."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        metrics[f"time/{phase}_s"] = time.perf_counter() - start
