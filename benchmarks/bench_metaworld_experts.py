@@ -14,7 +14,6 @@ import argparse
 import datetime
 import os
 import platform
-import subprocess
 import sys
 import time
 import warnings
@@ -32,6 +31,7 @@ from pfrl_gym.envs.metaworld import (
     metaworld_env_id,
     register_metaworld_envs,
 )
+from pfrl_gym.zoo.provenance import git_commit
 
 DEFAULT_TASKS = ("reach-v3", "assembly-v3", "shelf-place-v3", "pick-place-wall-v3", "peg-insert-side-v3")
 
@@ -99,18 +99,8 @@ def adapter_overhead(task_name: str, num_steps: int, repeats: int = 5) -> dict[s
     return rates
 
 
-def git_commit() -> str:
-    try:
-        result = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
-    except OSError:
-        return "none"
-    return result.stdout.strip() or "none (no commit yet)"
-
-
 def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tasks", nargs="+", default=list(DEFAULT_TASKS), help="task names, or 'all'")
     parser.add_argument("--noises", nargs="+", type=float, default=[0.0, 0.3])
     parser.add_argument("--speed-task", default="reach-v3")

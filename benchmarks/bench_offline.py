@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from _report import BENCHMARK_DIR, write_report
 
 ARMS = {"bc": None, "pf_awr": 0.5}

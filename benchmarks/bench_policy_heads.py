@@ -17,7 +17,6 @@ import datetime
 import os
 import platform
 import shlex
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -32,6 +31,7 @@ from pfrl_gym.algos.chunk_data import collect_expert_chunks
 from pfrl_gym.algos.policies import DEFAULT_ACTION_HEAD, ChunkedPolicy
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 from pfrl_gym.wrappers.instruction import InstructionWrapper, tokenize_instruction
+from pfrl_gym.zoo.provenance import git_commit
 
 ENV_ID = "pfrl_gym/PointReach-v0"
 EVAL_SEED_OFFSET = 10_000  # evaluation resets never reuse a training seed
@@ -98,14 +98,6 @@ def tokenisation_speed(token_dims: list[int], batch_size: int, repeats: int) -> 
         elapsed_ms = (time.perf_counter() - start) / repeats * 1000
         rows.append((token_dim, 1 + 5 + policy.trunk.n_state_tokens, elapsed_ms))
     return rows
-
-
-def git_commit() -> str:
-    try:
-        result = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
-    except OSError:
-        return "unknown"
-    return result.stdout.strip() or "unknown"
 
 
 def main() -> None:

@@ -20,9 +20,7 @@ from pfrl_gym.progress import ProgressField
 
 def filled_field(feature_dim: int, transitions: int, device: str, length: int = 100) -> ProgressField:
     rng = np.random.default_rng(0)
-    field = ProgressField(
-        feature_dim=feature_dim, capacity=transitions + transitions // length + 1, device=device
-    )
+    field = ProgressField(feature_dim=feature_dim, capacity=transitions + transitions // length + 1, device=device)
     chunk = rng.standard_normal((length + 1, feature_dim)).astype(np.float32)
     for i in range(transitions // length):
         field.add(Trajectory(chunk, success=i % 2 == 0, task=i % 5))

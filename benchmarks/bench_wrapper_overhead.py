@@ -15,9 +15,9 @@ import time
 import gymnasium as gym
 import numpy as np
 import torch
+from _report import write_report
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from _report import write_report
 import pfrl_gym  # noqa: F401
 from pfrl_gym.data import Trajectory
 from pfrl_gym.progress import ProgressField

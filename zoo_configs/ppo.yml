@@ -46,3 +46,7 @@ pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
 pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
 pfrl_gym/MetaWorld-window-open-v3: *metaworld
 pfrl_gym/MetaWorld-window-close-v3: *metaworld
+# the benchmark suite mw-dev (zoo_configs/benchmarks.yml) tasks that are not in MT10
+pfrl_gym/MetaWorld-assembly-v3: *metaworld
+pfrl_gym/MetaWorld-shelf-place-v3: *metaworld
+pfrl_gym/MetaWorld-pick-place-wall-v3: *metaworld

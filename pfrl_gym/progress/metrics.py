@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["value_order_correlation"]
+__all__ = ["rank_correlation", "value_order_correlation"]
 
 
 def _ranks(values: np.ndarray) -> np.ndarray:
@@ -18,6 +18,20 @@ def _ranks(values: np.ndarray) -> np.ndarray:
     return ranks
 
 
+def rank_correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman rank correlation of two equally long sequences (0 if either is constant or shorter than 2)."""
+    a = np.asarray(a, dtype=np.float64).ravel()
+    b = np.asarray(b, dtype=np.float64).ravel()
+    if len(a) != len(b):
+        raise ValueError(f"rank_correlation needs equally long sequences, got {len(a)} and {len(b)}")
+    if len(a) < 2 or np.ptp(a) == 0 or np.ptp(b) == 0:
+        return 0.0
+    ranks_a, ranks_b = _ranks(a), _ranks(b)
+    ranks_a -= ranks_a.mean()
+    ranks_b -= ranks_b.mean()
+    return float(ranks_a @ ranks_b / np.sqrt((ranks_a @ ranks_a) * (ranks_b @ ranks_b)))
+
+
 def value_order_correlation(values: np.ndarray) -> float:
     """Spearman rank correlation of a trajectory's values with time (GVL's VOC).
 
@@ -25,10 +39,4 @@ def value_order_correlation(values: np.ndarray) -> float:
     constant values (or fewer than two) give 0.
     """
     values = np.asarray(values, dtype=np.float64).ravel()
-    if len(values) < 2 or np.ptp(values) == 0:
-        return 0.0
-    value_ranks = _ranks(values)
-    time_ranks = np.arange(len(values), dtype=np.float64)
-    value_ranks -= value_ranks.mean()
-    time_ranks -= time_ranks.mean()
-    return float(value_ranks @ time_ranks / np.sqrt((value_ranks @ value_ranks) * (time_ranks @ time_ranks)))
+    return rank_correlation(values, np.arange(len(values)))

@@ -7,6 +7,7 @@ Meta-World's ``info["success"]``), Meta-World's criterion. Seeds come from
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,10 +20,20 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from pfrl_gym.wrappers.success import read_success
 
-__all__ = ["EVALUATIONS_FILE", "EvalResult", "SuccessEvalCallback", "evaluate", "load_evaluations"]
+__all__ = [
+    "EVALUATE_AT_END_ONLY",
+    "EVALUATIONS_FILE",
+    "EvalResult",
+    "SuccessEvalCallback",
+    "evaluate",
+    "load_evaluations",
+]
 
 EVALUATIONS_FILE = "evaluations.npz"
-"""Evaluation history of a run (SB3 EvalCallback's names: timesteps, results, ep_lengths, successes)."""
+"""Evaluation history of a run (SB3 EvalCallback's names: timesteps, results, ep_lengths, successes;
+plus seconds, the wall time of each evaluation)."""
+EVALUATE_AT_END_ONLY = 10**15
+"""An ``eval_freq`` never reached: :class:`SuccessEvalCallback` then evaluates once, when training ends."""
 
 FrameSink = Callable[[np.ndarray], None]
 
@@ -140,10 +151,17 @@ class SuccessEvalCallback(BaseCallback):
         self.eval_freq = int(eval_freq)
         self.run_dir = Path(run_dir)
         self.deterministic = deterministic
-        self._history: dict[str, list[Any]] = {"timesteps": [], "results": [], "ep_lengths": [], "successes": []}
+        self._history: dict[str, list[Any]] = {
+            "timesteps": [],
+            "results": [],
+            "ep_lengths": [],
+            "successes": [],
+            "seconds": [],
+        }
         if history is not None and len(history["timesteps"]):
+            unknown_seconds = np.full(len(history["timesteps"]), np.nan)  # histories written before "seconds"
             for key in self._history:
-                self._history[key] = list(history[key])
+                self._history[key] = list(history.get(key, unknown_seconds))
         self.last_result: EvalResult | None = None
         self._next_eval = 0
 
@@ -174,9 +192,11 @@ class SuccessEvalCallback(BaseCallback):
     def evaluate_now(self) -> EvalResult:
         """Evaluate the current model now, log, save the history and maybe the best model."""
         best_before = self.best_score
+        started = time.perf_counter()
         result = evaluate(self.model, self.eval_env, self.seeds, self.deterministic)
         self.last_result = result
         for key, value in (
+            ("seconds", time.perf_counter() - started),
             ("timesteps", self.num_timesteps),
             ("results", result.returns),
             ("ep_lengths", result.lengths),

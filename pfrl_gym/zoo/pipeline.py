@@ -26,14 +26,11 @@ from pfrl_gym.zoo.algos import get_algo
 from pfrl_gym.zoo.collect import collect
 from pfrl_gym.zoo.config import resolve_config
 from pfrl_gym.zoo.envs import check_env_id, evaluation_seeds
-from pfrl_gym.zoo.evaluation import EvalResult, evaluate
+from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, EvalResult, evaluate
 from pfrl_gym.zoo.runs import TrainOptions
 from pfrl_gym.zoo.train import TrainResult, env_setup, train
 
 __all__ = ["PipelineOptions", "StageResult", "run_pipeline"]
-
-_EVALUATE_AT_END_ONLY = 10**15  # an eval_freq never reached: the callback evaluates once, when training ends
-
 
 @dataclass
 class PipelineOptions:
@@ -94,7 +91,7 @@ def _train_stage(options: PipelineOptions, algo: str, n_timesteps: int, **extra:
             n_timesteps=n_timesteps,
             log_folder=options.log_folder,
             seed=options.seed,
-            eval_freq=_EVALUATE_AT_END_ONLY,
+            eval_freq=EVALUATE_AT_END_ONLY,
             eval_episodes=options.eval_episodes,
             env_kwargs=dict(options.env_kwargs),
             progress=options.progress,

@@ -37,7 +37,7 @@ from pfrl_gym.zoo.errors import ZooError  # noqa: E402
 from pfrl_gym.zoo.evaluation import load_evaluations  # noqa: E402
 from pfrl_gym.zoo.runs import Run  # noqa: E402
 
-__all__ = ["curve", "plot_curves", "plot_value", "value_episodes"]
+__all__ = ["curve", "plot_curves", "plot_value", "rollout_episode", "value_episodes"]
 
 _EVAL_KEYS = {"eval/success_rate": "successes", "eval/mean_reward": "results", "eval/mean_ep_length": "ep_lengths"}
 _MONITOR_KEY = "train/episode_reward"
@@ -131,14 +131,18 @@ def _save(figure: plt.Figure, output: str | os.PathLike) -> Path:
     return output
 
 
-def _rollout(model, env, seed: int, deterministic: bool) -> Trajectory:
-    """One episode of ``model`` at the decision steps, in the policy's flat layout."""
+def rollout_episode(model, env, seed: int, deterministic: bool) -> Trajectory:
+    """One episode of ``model`` at the decision steps, in the policy's flat layout.
+
+    ``info["rewards"]`` holds the env reward of each decision step (summed over its chunk).
+    """
     observation, _ = env.reset(seed=int(seed))
-    rows, success, done = [observation], False, False
+    rows, rewards, success, done = [observation], [], False, False
     while not done:
         action, _ = model.predict(observation, deterministic=deterministic)
-        observation, _, terminated, truncated, info = env.step(action)
+        observation, reward, terminated, truncated, info = env.step(action)
         rows.append(observation)
+        rewards.append(float(reward))
         success = success or read_success(info)
         done = terminated or truncated
     if isinstance(rows[0], dict):
@@ -147,7 +151,7 @@ def _rollout(model, env, seed: int, deterministic: bool) -> Trajectory:
         batch = np.stack(rows)
     flat = flatten_observations(env.observation_space, batch)
     task = str(getattr(env.unwrapped, "task_name", env.spec.id if env.spec else "task"))
-    return Trajectory(flat, success, task)
+    return Trajectory(flat, success, task, info={"seed": int(seed), "rewards": np.asarray(rewards)})
 
 
 def value_episodes(
@@ -183,7 +187,7 @@ def value_episodes(
             chosen.append((f"demo {index}", trajectory, setup.chunk_size or 1))
     else:
         for seed in seeds if seeds is not None else evaluation_seeds(env, 3):
-            chosen.append((f"seed {seed}", _rollout(model, env, seed, deterministic), 1))
+            chosen.append((f"seed {seed}", rollout_episode(model, env, seed, deterministic), 1))
     env.close()
     values = field.trajectory_values([trajectory for _, trajectory, _ in chosen], encoder)
     results = []

@@ -1,0 +1,283 @@
+"""The suite's report: ``results.md`` (tables and a plain summary), ``results.csv`` and PNG curves.
+
+Verdicts compare the mean final success over seeds of a PF-RL arm with its baseline's:
+a *win* (or *loss*) needs a difference larger than both 0.05 and the two arms' seed spread
+combined (``sqrt(std_a^2 + std_b^2)``), otherwise it is a *tie*. With 3 seeds this is a
+rough rule, not a significance test; the per-seed numbers are in ``results.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from huggingface_sb3 import EnvironmentName  # noqa: E402
+
+from pfrl_gym.zoo.benchmark.suite import ARMS, COMPARISONS, Suite  # noqa: E402
+from pfrl_gym.zoo.provenance import provenance  # noqa: E402
+
+__all__ = ["RESULTS_CSV", "RESULTS_MD", "verdict", "write_report"]
+
+RESULTS_MD = "results.md"
+RESULTS_CSV = "results.csv"
+CSV_COLUMNS = (
+    "task",
+    "arm",
+    "seed",
+    "success",
+    "parent_success",
+    "steps",
+    "step_unit",
+    "wall_seconds",
+    "eval_seconds",
+    "train_seconds",
+    "voc_heldout",
+    "commit",
+)
+MIN_EFFECT = 0.05
+
+
+def verdict(a: np.ndarray, b: np.ndarray) -> str:
+    """``wins`` / ``loses`` / ``ties``: ``a`` against ``b`` by the rule of the module docstring."""
+    difference = float(np.mean(a) - np.mean(b))
+    threshold = max(MIN_EFFECT, math.hypot(float(np.std(a)), float(np.std(b))))
+    if difference > threshold:
+        return "wins"
+    if difference < -threshold:
+        return "loses"
+    return "ties"
+
+
+def _train_seconds(record: Mapping[str, Any]) -> float:
+    eval_seconds = record.get("eval_seconds", float("nan"))
+    return record["wall_seconds"] - (eval_seconds if np.isfinite(eval_seconds) else 0.0)
+
+
+def _by(records: Mapping[Any, Mapping[str, Any]], task: str, arm: str) -> list[Mapping[str, Any]]:
+    return sorted((r for r in records.values() if r["task"] == task and r["arm"] == arm), key=lambda r: r["seed"])
+
+
+def _cell(values: list[float], digits: int = 2) -> str:
+    values = [v for v in values if np.isfinite(v)]
+    if not values:
+        return "–"
+    return f"{np.mean(values):.{digits}f} ± {np.std(values):.{digits}f}"
+
+
+def _write_csv(path: Path, records: Mapping[Any, Mapping[str, Any]]) -> None:
+    with path.open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        for record in sorted(records.values(), key=lambda r: (r["task"], list(ARMS).index(r["arm"]), r["seed"])):
+            writer.writerow({**record, "train_seconds": _train_seconds(record)})
+
+
+def _learning_curves(suite: Suite, out: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
+    """Success vs env steps of every online arm (mean and seed range); offline arms as levels at step 0."""
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    drawn = 0
+    for arm in suite.arms:
+        runs = [r for r in _by(records, task, arm) if "curve" in r]
+        if not runs:
+            continue
+        if ARMS[arm].stage == "offline":
+            axes.axhline(np.mean([r["success"] for r in runs]), linestyle=":", linewidth=1, label=ARMS[arm].label)
+            drawn += 1
+            continue
+        steps = np.asarray(runs[0]["curve"]["steps"], dtype=float)
+        curves = [r["curve"]["success"] for r in runs if len(r["curve"]["success"]) == len(steps)]
+        success = np.asarray(curves, dtype=float)
+        (line,) = axes.plot(steps, success.mean(0), marker="o", label=ARMS[arm].label)
+        axes.fill_between(steps, success.min(0), success.max(0), color=line.get_color(), alpha=0.15)
+        drawn += 1
+    if not drawn:
+        plt.close(figure)
+        return None
+    axes.set_xlabel("env steps (online arms; offline arms as dotted levels)")
+    axes.set_ylabel("success rate (deterministic evaluation)")
+    axes.set_ylim(-0.02, 1.02)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=7)
+    axes.set_title(f"{task}: mean over {len(suite.seeds)} seeds (band: min-max)")
+    path = out / f"curves_{EnvironmentName(task)}.png"
+    figure.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(figure)
+    return path
+
+
+def _value_curves(out: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
+    """The PF-AWR field along three demonstrations of seed 0 (``pfrl-zoo plot value``)."""
+    from pfrl_gym.zoo.benchmark.runs import demos_dir
+    from pfrl_gym.zoo.plot import plot_value
+
+    runs = _by(records, task, "pf_awr")
+    if not runs:
+        return None
+    path = out / f"value_{EnvironmentName(task)}.png"
+    try:
+        plot_value(runs[0]["run_path"], path, dataset=str(demos_dir(out, task).resolve()), episodes=(0, 1, 2))
+    except Exception as error:  # noqa: BLE001  (a missing picture must not lose the tables)
+        print(f"value curve of {task} not drawn: {error}")
+        return None
+    plt.close("all")
+    return path
+
+
+def _success_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    arms = [arm for arm in suite.arms if ARMS[arm].stage != "progress"]
+    lines = ["| task | " + " | ".join(ARMS[arm].label for arm in arms) + " |", "|---|" + "---:|" * len(arms)]
+    for task in suite.tasks:
+        cells = [_cell([r["success"] for r in _by(records, task, arm)]) for arm in arms]
+        lines.append(f"| {task} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _time_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    arms = [arm for arm in suite.arms if ARMS[arm].stage != "progress"]
+    lines = [
+        "| task | " + " | ".join(ARMS[arm].label for arm in arms) + " | PF-GRPO / GRPO |",
+        "|---|" + "---:|" * (len(arms) + 1),
+    ]
+    for task in suite.tasks:
+        cells = [_cell([_train_seconds(r) for r in _by(records, task, arm)], 0) for arm in arms]
+        pf = [_train_seconds(r) for r in _by(records, task, "bc_pf_grpo")]
+        base = [_train_seconds(r) for r in _by(records, task, "bc_grpo")]
+        ratio = f"{np.mean(pf) / np.mean(base):.2f}" if pf and base else "–"
+        lines.append(f"| {task} | " + " | ".join(cells) + f" | {ratio} |")
+    return lines
+
+
+def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    columns = (
+        ("rollout/all_fail_groups:mean", "all-fail groups (mean)"),
+        ("rollout/success_rate:mean", "rollout success (mean)"),
+        ("progress/advantage_std:mean", "A_prog std (mean)"),
+        ("progress/voc_failure", "VOC failures (last)"),
+        ("progress/voc_success", "VOC successes (last)"),
+        ("train/clip_fraction:mean", "clip fraction (mean)"),
+    )
+    lines = ["| task | arm | " + " | ".join(name for _, name in columns) + " |", "|---|---|" + "---:|" * len(columns)]
+    for task in suite.tasks:
+        for arm in suite.arms:
+            if ARMS[arm].stage != "online":
+                continue
+            runs = _by(records, task, arm)
+            if not runs:
+                continue
+            cells = [_cell([r["diagnostics"].get(key, float("nan")) for r in runs]) for key, _ in columns]
+            lines.append(f"| {task} | {ARMS[arm].label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _progress_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    if "progress_heads" not in suite.arms:
+        return []
+    lines = [
+        "| task | head | VOC held-out experts | VOC BC failures | corr(V, env reward) on failures |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for task in suite.tasks:
+        runs = _by(records, task, "progress_heads")
+        heads = list(runs[0]["scores"]) if runs else []
+        for head in heads:
+            cells = [
+                _cell([r["scores"][head][metric] for r in runs])
+                for metric in ("voc_heldout", "voc_failures", "reward_corr_failures")
+            ]
+            lines.append(f"| {task} | {head} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _summary(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    lines = []
+    for pf_arm, base_arm, what in COMPARISONS:
+        if pf_arm not in suite.arms or base_arm not in suite.arms:
+            continue
+        parts = []
+        for task in suite.tasks:
+            a = np.array([r["success"] for r in _by(records, task, pf_arm)])
+            b = np.array([r["success"] for r in _by(records, task, base_arm)])
+            if not len(a) or not len(b):
+                continue
+            parts.append(f"{task} {verdict(a, b)} ({a.mean():.2f} vs {b.mean():.2f}, {a.mean() - b.mean():+.2f})")
+        if parts:
+            lines.append(f"- **{what}**: " + "; ".join(parts) + ".")
+    return lines
+
+
+def write_report(
+    suite: Suite,
+    out: Path,
+    records: Mapping[Any, Mapping[str, Any]],
+    failed: Mapping[Any, str],
+    skipped: Mapping[Any, str],
+    command: str,
+    started: float,
+) -> Path:
+    """Write ``results.md``, ``results.csv`` and the PNGs into ``out``; the path of ``results.md``."""
+    _write_csv(out / RESULTS_CSV, records)
+    pictures = []
+    for task in suite.tasks:
+        for picture in (_learning_curves(suite, out, task, records), _value_curves(out, task, records)):
+            if picture is not None:
+                pictures.append(picture)
+    problems = [f"- FAILED {key}: {message}" for key, message in sorted(failed.items())]
+    problems += [f"- skipped {key}: {reason}" for key, reason in sorted(skipped.items())]
+    run_minutes = sum(r["wall_seconds"] for r in records.values()) / 60
+    commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
+    body = [
+        f"# Benchmark suite `{suite.name}`",
+        "",
+        provenance(command),
+        f"- wall time of this invocation: {(time.time() - started) / 60:.1f} min; "
+        f"all runs together: {run_minutes:.1f} run-minutes",
+        f"- code of the runs (commit of each run's pfrl_gym, in results.csv): {', '.join(commits) or '–'}",
+        "",
+        suite.description.strip(),
+        "",
+        f"Protocol: {suite.demos} scripted-expert demonstrations per task at action noise {suite.demo_noise:g}; "
+        f"offline arms {suite.offline_steps} gradient steps, online arms and PPO {suite.online_steps} env steps; "
+        f"seeds {list(suite.seeds)}; evaluation "
+        + ("each Meta-World task variation once" if suite.eval_episodes is None else f"{suite.eval_episodes} episodes")
+        + " (non-Meta-World envs: 20 seeded episodes unless set), deterministic actions. "
+        "Hyperparameters: the zoo configs of each algorithm for the task"
+        + (f", overridden by {dict(suite.hyperparams)}" if suite.hyperparams else "")
+        + ".",
+        "",
+        "## Summary",
+        "",
+        *(_summary(suite, records) or ["(no comparison has both arms yet)"]),
+        "",
+        f"Verdict rule: a difference counts when it exceeds both {MIN_EFFECT} and the seeds' combined std.",
+        "",
+        "## Final success rate (mean ± std over seeds)",
+        "",
+        *_success_table(suite, records),
+        "",
+        "## Training time (seconds per run, evaluation excluded)",
+        "",
+        *_time_table(suite, records),
+        "",
+        "## Online diagnostics (from each run's progress.csv)",
+        "",
+        *_diagnostics_table(suite, records),
+        "",
+    ]
+    progress = _progress_table(suite, records)
+    if progress:
+        body += ["## Progress signal quality", "", *progress, ""]
+    if problems:
+        body += ["## Runs that did not finish", "", *problems, ""]
+    body += ["## Pictures", "", *[f"- `{p.name}`" for p in pictures], ""]
+    path = out / RESULTS_MD
+    path.write_text("\n".join(body))
+    return path

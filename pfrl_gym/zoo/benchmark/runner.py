@@ -1,0 +1,130 @@
+"""``pfrl-zoo benchmark``: every (task, arm, seed) of a suite, parents first, J at a time, resumable.
+
+The driver (this process) collects each task's demonstrations once, then hands runs to a
+:class:`~pfrl_gym.zoo.executors.RunExecutor` (local processes or Ray tasks) as soon as the run
+they start from has finished, and writes the report when all have ended. A run whose
+``result.json`` exists with the suite's current fingerprint is not redone, so an interrupted
+suite resumes where it stopped and a changed budget reruns only what it changes. A failed run
+is reported (its ``error.txt`` holds the traceback), the runs that start from it are skipped,
+and the others still finish; the command then exits non-zero.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pfrl_gym.zoo.benchmark.report import write_report
+from pfrl_gym.zoo.benchmark.runs import RunKey, RunRecord, demos_dir, execute_run, read_record, run_dir
+from pfrl_gym.zoo.benchmark.suite import Suite
+from pfrl_gym.zoo.executors import RunExecutor, RunResources, failure_message
+
+__all__ = ["SuiteOutcome", "collect_suite_demos", "run_suite"]
+
+
+@dataclass
+class SuiteOutcome:
+    """What a suite run ended with."""
+
+    records: dict[RunKey, RunRecord]
+    failed: dict[RunKey, str] = field(default_factory=dict)
+    skipped: dict[RunKey, str] = field(default_factory=dict)
+    reused: int = 0
+    report: Path | None = None
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed and not self.skipped
+
+
+def collect_suite_demos(suite: Suite, out_dir: Path, verbose: int = 1) -> None:
+    """Each task's ``demos`` scripted-expert episodes at ``demo_noise`` (once; reused while they match)."""
+    from pfrl_gym.data.demos import collect_demos, dataset_summary
+
+    for task in suite.tasks:
+        path = demos_dir(out_dir, task)
+        if path.exists():
+            summary = dataset_summary(path)
+            if summary["episodes"] == suite.demos and summary["noise"] == suite.demo_noise:
+                continue
+        if verbose:
+            print(f"collecting {suite.demos} expert demos of {task} (noise {suite.demo_noise:g})", flush=True)
+        collect_demos(
+            task,
+            suite.demos,
+            noise=suite.demo_noise,
+            seed=1000,
+            path=path.resolve(),
+            env_kwargs=dict(suite.env_kwargs),
+            overwrite=True,
+        )
+
+
+def run_suite(
+    suite: Suite,
+    out_dir: str | Path,
+    executor: RunExecutor,
+    command: str,
+    threads: int = 1,
+    verbose: int = 1,
+) -> SuiteOutcome:
+    """Run (or resume) ``suite`` into ``out_dir`` through ``executor`` and write its report.
+
+    :param command: the command line, for the report's provenance.
+    :param threads: torch threads per run.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.time()
+    collect_suite_demos(suite, out, verbose)
+    keys = [RunKey(task, arm, seed) for task in suite.tasks for arm in suite.arms for seed in suite.seeds]
+    outcome = SuiteOutcome(records={})
+    for key in keys:
+        record = read_record(out, key, suite.fingerprint(key.arm, key.task))
+        if record is not None:
+            outcome.records[key] = record
+    outcome.reused = len(outcome.records)
+    if verbose and outcome.reused:
+        print(f"{outcome.reused} of {len(keys)} runs already finished in {out}: kept", flush=True)
+    waiting = [key for key in keys if key not in outcome.records]
+    running: dict[concurrent.futures.Future, RunKey] = {}
+
+    def submit_ready() -> None:
+        for key in list(waiting):
+            parent = key.parent
+            if parent in outcome.failed or parent in outcome.skipped:
+                waiting.remove(key)
+                outcome.skipped[key] = f"its parent {parent.arm} did not finish"
+            elif parent is None or parent in outcome.records:
+                waiting.remove(key)
+                future = executor.submit(execute_run, suite, key, str(out), threads, 0, resources=RunResources())
+                running[future] = key
+
+    submit_ready()
+    while running:
+        done, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+        for future in done:
+            key = running.pop(future)
+            try:
+                outcome.records[key] = future.result()
+            except Exception as error:  # noqa: BLE001  (reported below and in the report, never dropped)
+                outcome.failed[key] = failure_message(error)
+                if verbose:
+                    print(f"FAILED {key}: {outcome.failed[key]} (see {run_dir(out, key) / 'error.txt'})", flush=True)
+                continue
+            if verbose:
+                record = outcome.records[key]
+                print(
+                    f"done {key}: success {record['success']:.2f} [{record['wall_seconds']:.0f} s] "
+                    f"({len(outcome.records)}/{len(keys)})",
+                    flush=True,
+                )
+        submit_ready()
+    for key in waiting:  # only left when a parent is missing from the suite
+        outcome.skipped[key] = "its parent is not part of the suite"
+    outcome.report = write_report(suite, out, outcome.records, outcome.failed, outcome.skipped, command, started)
+    if verbose:
+        print(f"report: {outcome.report}", flush=True)
+    return outcome

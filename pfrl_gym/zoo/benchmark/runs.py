@@ -1,0 +1,217 @@
+"""One (task, arm, seed) run of a suite: its folder, how it executes (in any process) and the record it leaves.
+
+::
+
+    benchmarks/<suite>/runs/<EnvName>/
+        demos/                          the task's demonstrations (Minari), shared by every arm and seed
+        <arm>/seed<k>/
+            result.json                 the record (written last: its presence means "done")
+            error.txt                   the traceback of a failed attempt
+            logs/<algo>/<EnvName>_1/    the ordinary pfrl-zoo run folder (plot, enjoy, resume it)
+
+A run reads only files: its parent's ``result.json`` and model, the demos. So it runs the
+same in a local process or on a Ray worker that sees the same (shared) folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from huggingface_sb3 import EnvironmentName
+
+from pfrl_gym.zoo.benchmark.suite import ARMS, Suite
+from pfrl_gym.zoo.errors import ZooError
+from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, load_evaluations
+from pfrl_gym.zoo.provenance import git_commit
+
+__all__ = ["RunKey", "RunRecord", "demos_dir", "execute_run", "read_record", "run_dir"]
+
+RESULT_FILE = "result.json"
+ERROR_FILE = "error.txt"
+
+#: progress.csv columns a record keeps (last value and run mean): what the summary explains results with
+DIAGNOSTIC_KEYS = (
+    "rollout/success_rate",
+    "rollout/all_fail_groups",
+    "progress/advantage_mean",
+    "progress/advantage_std",
+    "progress/voc_success",
+    "progress/voc_failure",
+    "progress/failures_scored",
+    "train/approx_kl",
+    "train/clip_fraction",
+    "train/weight_mean",
+    "train/weight_clipped",
+    "rollout/dataset_episodes",
+)
+
+RunRecord = dict[str, Any]
+
+
+@dataclass(frozen=True, order=True)
+class RunKey:
+    """``(task, arm, seed)``: one run of a suite."""
+
+    task: str
+    arm: str
+    seed: int
+
+    @property
+    def parent(self) -> RunKey | None:
+        parent = ARMS[self.arm].parent
+        return RunKey(self.task, parent, self.seed) if parent is not None else None
+
+    def __str__(self) -> str:
+        return f"{self.task} {self.arm} seed {self.seed}"
+
+
+def task_dir(out_dir: Path, task: str) -> Path:
+    return Path(out_dir) / "runs" / str(EnvironmentName(task))
+
+
+def demos_dir(out_dir: Path, task: str) -> Path:
+    return task_dir(out_dir, task) / "demos"
+
+
+def run_dir(out_dir: Path, key: RunKey) -> Path:
+    return task_dir(out_dir, key.task) / key.arm / f"seed{key.seed}"
+
+
+def read_record(out_dir: Path, key: RunKey, fingerprint: str | None = None) -> RunRecord | None:
+    """The record of a finished run (``None`` if absent, unreadable, or made with another ``fingerprint``)."""
+    path = run_dir(out_dir, key) / RESULT_FILE
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if fingerprint is not None and record.get("fingerprint") != fingerprint:
+        return None
+    return record
+
+
+def _write_record(folder: Path, record: RunRecord) -> None:
+    temporary = folder / (RESULT_FILE + ".tmp")
+    temporary.write_text(json.dumps(record, indent=1, default=float))
+    os.replace(temporary, folder / RESULT_FILE)
+
+
+def _diagnostics(run_path: Path) -> dict[str, float]:
+    """``<key>`` (last value) and ``<key>:mean`` of :data:`DIAGNOSTIC_KEYS` in the run's ``progress.csv``."""
+    path = run_path / "progress.csv"
+    if not path.is_file():
+        return {}
+    with path.open() as file:
+        rows = list(csv.DictReader(file))
+    found: dict[str, float] = {}
+    for key in DIAGNOSTIC_KEYS:
+        values = [float(row[key]) for row in rows if row.get(key) not in (None, "")]
+        if values:
+            found[key] = values[-1]
+            found[f"{key}:mean"] = float(np.mean(values))
+    return found
+
+
+def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: int) -> RunRecord:
+    """Train the arm through ``pfrl-zoo train`` and read its evaluations back."""
+    from pfrl_gym.zoo.runs import TrainOptions
+    from pfrl_gym.zoo.train import train
+
+    arm = ARMS[key.arm]
+    offline = arm.stage == "offline"
+    steps = suite.offline_steps if offline else suite.online_steps
+    parent = _parent_record(out_dir, key)
+    options = TrainOptions(
+        algo=arm.algo,
+        env_id=key.task,
+        n_timesteps=steps,
+        log_folder=str(folder / "logs"),
+        seed=key.seed,
+        eval_freq=EVALUATE_AT_END_ONLY if offline else max(1, steps // suite.curve_points),
+        eval_episodes=suite.eval_episodes,
+        hyperparams=suite.arm_hyperparams(key.arm),
+        env_kwargs=dict(suite.env_kwargs),
+        dataset=str(demos_dir(out_dir, key.task).resolve()) if offline else None,
+        pretrained=parent["run_path"] if parent is not None else None,
+        verbose=verbose,
+    )
+    result = train(options)
+    history = load_evaluations(result.run.path)
+    if not len(history["timesteps"]):
+        raise ZooError(f"{result.run.path} finished without an evaluation")
+    steps_curve = history["timesteps"].astype(int).tolist()
+    success_curve = [float(np.mean(s)) for s in history["successes"]]
+    if parent is not None:  # the online run starts from exactly the parent's final policy
+        steps_curve, success_curve = [0, *steps_curve], [parent["success"], *success_curve]
+    eval_seconds = float(np.sum(history["seconds"])) if "seconds" in history else float("nan")
+    return {
+        "run_path": str(result.run.path.resolve()),
+        "success": success_curve[-1],
+        "episodes": int(np.size(history["successes"][-1])),
+        "steps": int(result.model.num_timesteps),
+        "step_unit": "gradient steps" if offline else "env steps",
+        "curve": {"steps": steps_curve, "success": success_curve},
+        "eval_seconds": eval_seconds,
+        "diagnostics": _diagnostics(result.run.path),
+        "parent_success": parent["success"] if parent is not None else None,
+    }
+
+
+def _parent_record(out_dir: Path, key: RunKey) -> RunRecord | None:
+    if key.parent is None:
+        return None
+    record = read_record(out_dir, key.parent)
+    if record is None:
+        raise ZooError(f"{key} starts from {key.parent}, which has not finished")
+    return record
+
+
+def execute_run(suite: Suite, key: RunKey, out_dir: str, threads: int = 1, verbose: int = 0) -> RunRecord:
+    """Run ``key`` of ``suite`` into its folder under ``out_dir`` and return (and save) its record.
+
+    A failure leaves ``error.txt`` (traceback) and no record, and re-raises. Safe to call in
+    a fresh process (it sets torch's threads and imports what it needs).
+    """
+    import torch
+
+    import pfrl_gym  # noqa: F401  (registers the envs in this process)
+
+    torch.set_num_threads(threads)
+    out = Path(out_dir)
+    folder = run_dir(out, key)
+    if folder.exists():  # an interrupted or outdated attempt: start over, keeping nothing stale
+        import shutil
+
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    started = time.time()
+    try:
+        if ARMS[key.arm].stage == "progress":
+            from pfrl_gym.zoo.benchmark.progress_quality import progress_quality_run
+
+            body = progress_quality_run(suite, key, folder, _parent_record(out, key), demos_dir(out, key.task))
+        else:
+            body = _train_run(suite, key, folder, out, verbose)
+    except BaseException:
+        (folder / ERROR_FILE).write_text(traceback.format_exc())
+        raise
+    record: RunRecord = {
+        "suite": suite.name,
+        "task": key.task,
+        "arm": key.arm,
+        "label": ARMS[key.arm].label,
+        "seed": key.seed,
+        "fingerprint": suite.fingerprint(key.arm, key.task),
+        "commit": git_commit(Path(pfrl_gym.__file__).parent),
+        "wall_seconds": time.time() - started,
+        **body,
+    }
+    _write_record(folder, record)
+    return record

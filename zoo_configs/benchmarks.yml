@@ -1,0 +1,53 @@
+# Benchmark suites of `pfrl-zoo benchmark --suite NAME` (pfrl_gym/zoo/benchmark/suite.py documents every key).
+# Every arm of a suite uses the same demonstrations and budgets; hyperparameters are the algorithms'
+# zoo configs for the task (zoo_configs/<algo>.yml), overridden per arm by `hyperparams`.
+# Arms: bc, pf_awr (offline); bc_grpo, bc_pf_grpo, pf_awr_pf_grpo, pf_awr_online (online, from the
+# offline arm named first); ppo_dense (PPO on the env's own reward); progress_heads (VOC of the heads).
+# A suite can also be a YAML file of these keys: pfrl-zoo benchmark --suite my_suite.yml
+
+smoke:
+  description: >
+    PointReach at a budget of minutes: checks that every arm of the protocol runs end to end and
+    that the report is written. Its numbers say little about the method.
+  tasks: [pfrl_gym/PointReach-v0]
+  seeds: [0]
+  demos: 20
+  demo_noise: 1.0          # PointReach's expert still succeeds at noise 0.5: the field needs failures
+  offline_steps: 200
+  online_steps: 3200       # two PF-GRPO iterations of 4 groups x 8 episodes x 50 steps
+  eval_episodes: 10
+  curve_points: 2
+  heldout_episodes: 3
+  hyperparams:
+    ppo_dense: {n_envs: 2, n_steps: 400, batch_size: 200}
+
+mw-dev:
+  description: >
+    Four Meta-World v3 manipulation tasks that need several phases (reach, grasp, carry, place or
+    insert): the development suite of the method at CPU scale.
+  tasks:
+    - pfrl_gym/MetaWorld-assembly-v3
+    - pfrl_gym/MetaWorld-shelf-place-v3
+    - pfrl_gym/MetaWorld-pick-place-wall-v3
+    - pfrl_gym/MetaWorld-peg-insert-side-v3
+  seeds: [0, 1, 2]
+  demos: 10
+  demo_noise: 0.3
+  offline_steps: 1500
+  online_steps: 48000      # three iterations of 32 full 500-step episodes when nothing succeeds
+  curve_points: 3
+
+aloha:
+  description: >
+    The bimanual ALOHA tasks (two 6-dof arms with grippers, 14-d actions, 400-step episodes):
+    transfer the cube from one arm to the other; insert the peg into the socket.
+  tasks:
+    - pfrl_gym/AlohaTransferCube-v0
+    - pfrl_gym/AlohaInsertion-v0
+  seeds: [0, 1, 2]
+  demos: 10
+  demo_noise: 0.3
+  offline_steps: 1500
+  online_steps: 38400      # three iterations of 32 full 400-step episodes
+  eval_episodes: 50
+  curve_points: 3
