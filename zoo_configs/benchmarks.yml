@@ -34,8 +34,8 @@ mw-dev:
   demos: 10
   demo_noise: 0.3
   offline_steps: 1500
-  online_steps: 48000      # three iterations of 32 full 500-step episodes when nothing succeeds
-  curve_points: 3
+  online_steps: 32000      # two iterations of 32 full 500-step episodes when nothing succeeds
+  curve_points: 2          # evaluations (each of the 50 variations) cost as much env time as training
 
 aloha:
   description: >
