@@ -173,7 +173,8 @@ class ProgressField:
         self.device = torch.device(device)
         self.head = _build_head(self.config).to(self.device)
         self.target_head = copy.deepcopy(self.head).requires_grad_(False)
-        self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay)
+        # foreach: one fused kernel per step for all parameters (torch picks per-tensor loops on CPU otherwise)
+        self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay, foreach=True)
         self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, seed=seed, device=self.device)
         self.buffer: TrajectoryBuffer | None = None
         if observation_dim is not None:
@@ -355,8 +356,8 @@ class ProgressField:
 
     @torch.no_grad()
     def _soft_update_target(self) -> None:
-        for target, online in zip(self.target_head.parameters(), self.head.parameters(), strict=True):
-            target.lerp_(online, self.config.target_tau)
+        """``theta_bar <- theta_bar + tau (theta - theta_bar)`` for all parameters in one foreach call."""
+        torch._foreach_lerp_(list(self.target_head.parameters()), list(self.head.parameters()), self.config.target_tau)
 
     # ------------------------------------------------------------------ values
     @torch.no_grad()
@@ -529,6 +530,8 @@ class ProgressField:
         field.head.load_state_dict(state["head"])
         field.target_head.load_state_dict(state["target_head"])
         field.optimizer.load_state_dict(state["optimizer"])
+        for group in field.optimizer.param_groups:  # checkpoints of older versions saved foreach=None
+            group["foreach"] = True
         field.prototypes.load_state_dict(state["prototypes"])
         if state["buffer"] is not None:
             buffer_state = {k: v.numpy() if torch.is_tensor(v) else v for k, v in state["buffer"].items()}
