@@ -1,6 +1,8 @@
 # GRPO: the baseline, PF-GRPO with lambda_prog = 0 (--algo grpo fixes it, so it is not set here):
-# group-relative advantages of binary success only (METHOD.md, eq. grpo). The field still trains
-# (it costs the same as PF-GRPO) but no advantage reads it.
+# group-relative advantages of binary success only (METHOD.md, eq. grpo). No Progress-Field work
+# runs per iteration (no buffer adds, field updates, scoring or VOC): the field of the pretrained
+# run is kept unchanged for save/load. train_field: true trains and diagnoses it anyway (VOC logged,
+# the policy update unchanged); PF-GRPO / GRPO wall clock: benchmarks/online_overhead.md.
 # Start it from a PF-AWR or BC run: --pretrained logs/pf_awr/<Env>_<k> (policy, field, prototypes
 # and the demos in the field's buffer come along; chunk_size is taken from that run).
 # Keys: any argument of PFGRPO except lambda_prog (n_groups, group_size, learning_rate, n_epochs,
