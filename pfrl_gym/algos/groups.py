@@ -471,6 +471,7 @@ def make_group_vec_env(
     instruction: bool | str | Sequence[str] = True,
     max_episode_steps: int | None = None,
     success_key: str | None = None,
+    base_wrapper: Callable[[gym.Env], gym.Env] | None = None,
 ) -> GroupRolloutEnv:
     """A :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
 
@@ -492,6 +493,8 @@ def make_group_vec_env(
     :param max_episode_steps: override of the registered time limit.
     :param success_key: info key of the env's success flag (see :class:`ActionChunkWrapper`);
         ``None`` reads ``is_success``, else Meta-World's ``success``.
+    :param base_wrapper: applied to every ``gym.make`` result before the instruction and chunk
+        wrappers, so it sees single env steps on raw observations (e.g. online PF-AWR's step recorder).
     """
     ids = [env_ids] if isinstance(env_ids, str) else list(env_ids)
     if not ids or not all(isinstance(env_id, str) for env_id in ids):
@@ -513,6 +516,8 @@ def make_group_vec_env(
         task = k % len(ids)
         for _ in range(group_size):
             env = gym.make(ids[task], **make_kwargs)
+            if base_wrapper is not None:
+                env = base_wrapper(env)
             if instruction is not False:
                 env = InstructionWrapper(env, instruction=instructions[task])
             envs.append(ActionChunkWrapper(env, chunk_size, success_key=success_key))

@@ -121,6 +121,15 @@ ALGORITHMS: dict[str, AlgoSpec] = {
             offline=True,
             dataset_arg="dataset",
         ),
+        AlgoSpec(
+            "pf_awr_online",
+            "pfrl_gym.algos.pf_awr:PFAWROnline",
+            "online PF-AWR: collect rollouts, score them with A_prog, retrain by eq. offline_awbc (beta 1.5)",
+            chunked=True,
+            env_input="env_id",
+            pretrained_from=("pf_awr", "bc"),
+            dataset_arg="dataset",
+        ),
         AlgoSpec("ppo", "stable_baselines3:PPO", "Stable-Baselines3 PPO on the raw env"),
         AlgoSpec("sac", "stable_baselines3:SAC", "Stable-Baselines3 SAC on the raw env"),
     )

@@ -27,7 +27,7 @@ from rl_zoo3.utils import StoreDict
 __all__ = ["build_parser", "main"]
 
 TRACEBACK_VARIABLE = "PFRL_ZOO_TRACEBACK"
-_ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "ppo", "sac")  # checked against the registry by a test
+_ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "pf_awr_online", "ppo", "sac")  # checked against the registry by a test
 
 
 def _add_env_kwargs(parser: argparse.ArgumentParser) -> None:
@@ -88,7 +88,7 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
         "--pretrained",
         type=str,
         default=None,
-        help="pf_grpo/grpo: start from this pf_awr or bc run folder (or its .zip)",
+        help="pf_grpo/grpo/pf_awr_online: start from this pf_awr or bc run folder (or its .zip)",
     )
     parser.add_argument(
         "--resume",

@@ -23,6 +23,7 @@ from pfrl_gym.algos.common import (
     progress_diagnostics,
 )
 from pfrl_gym.algos.policies import ChunkedPolicy
+from pfrl_gym.data.buffer import TupleBatch
 from pfrl_gym.data.trajectory import Trajectory
 from pfrl_gym.progress import ProgressField
 from pfrl_gym.wrappers.instruction import flat_observation_dim
@@ -181,28 +182,8 @@ class PFAWR(BaseAlgorithm):
         chunks = th.as_tensor(field.buffer.action_chunks(batch), device=self.device)
         losses = self.policy.imitation_loss(observations, chunks)
         metrics = {f"progress/{k}": v for k, v in pf_metrics.items()}
-        # eq. offline_awbc averages over the imitated samples: all for BC, successes only by default
-        imitated = th.ones_like(losses, dtype=th.bool)
-        weights = th.ones_like(losses)
-        if self.beta is not None:
-            if not self.imitate_failures:
-                imitated = th.as_tensor(batch.success, device=self.device)
-            advantages = field.batch_advantages(batch, self.encoder).to(self.device)
-            raw = th.exp(advantages / self.beta)
-            weights = raw.clamp(max=self.weight_max) * imitated
-            if self.normalize_weights and imitated.any():
-                weights = weights / weights[imitated].mean()
-            metrics["train/imitated_fraction"] = float(imitated.float().mean())
-            if imitated.any():
-                metrics.update(
-                    {
-                        "progress/advantage_mean": float(advantages[imitated].mean()),
-                        "progress/advantage_std": float(advantages[imitated].std(correction=0)),
-                        "train/weight_mean": float(weights[imitated].mean()),
-                        "train/weight_max": float(weights[imitated].max()),
-                        "train/weight_clipped_fraction": float((raw[imitated] > self.weight_max).float().mean()),
-                    }
-                )
+        weights, imitated, weight_metrics = self.imitation_weights(batch)
+        metrics.update(weight_metrics)
         loss = (weights * losses).sum() / imitated.sum().clamp(min=1)
         self.policy.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -210,6 +191,38 @@ class PFAWR(BaseAlgorithm):
         self.policy.optimizer.step()
         metrics.update({"train/loss": float(loss.detach()), "train/imitation_loss": float(losses.detach().mean())})
         return metrics
+
+    def imitation_weights(self, batch: TupleBatch) -> tuple[th.Tensor, th.Tensor, dict[str, float]]:
+        """Per-sample weights of eq. offline_awbc, which samples are imitated, and their statistics.
+
+        ``w = min(exp(A_prog / beta), weight_max)`` on the imitated samples (all for BC, where
+        ``w = 1``; successes only unless ``imitate_failures``), 0 elsewhere; divided by the
+        imitated mean with ``normalize_weights``. The loss averages over the imitated samples.
+        """
+        imitated = th.ones(len(batch.t), dtype=th.bool, device=self.device)
+        weights = th.ones(len(batch.t), device=self.device)
+        metrics: dict[str, float] = {}
+        if self.beta is None:
+            return weights, imitated, metrics
+        if not self.imitate_failures:
+            imitated = th.as_tensor(batch.success, device=self.device)
+        advantages = self.progress_field.batch_advantages(batch, self.encoder).to(self.device)
+        raw = th.exp(advantages / self.beta)
+        weights = raw.clamp(max=self.weight_max) * imitated
+        if self.normalize_weights and imitated.any():
+            weights = weights / weights[imitated].mean()
+        metrics["train/imitated_fraction"] = float(imitated.float().mean())
+        if imitated.any():
+            metrics.update(
+                {
+                    "progress/advantage_mean": float(advantages[imitated].mean()),
+                    "progress/advantage_std": float(advantages[imitated].std(correction=0)),
+                    "train/weight_mean": float(weights[imitated].mean()),
+                    "train/weight_max": float(weights[imitated].max()),
+                    "train/weight_clipped_fraction": float((raw[imitated] > self.weight_max).float().mean()),
+                }
+            )
+        return weights, imitated, metrics
 
     def learn(
         self,
