@@ -13,11 +13,11 @@ smoke:
   seeds: [0]
   demos: 20
   demo_noise: 1.0          # PointReach's expert still succeeds at noise 0.5: the field needs failures
-  offline_steps: 200
-  online_steps: 3200       # two PF-GRPO iterations of 4 groups x 8 episodes x 50 steps
-  eval_episodes: 10
-  curve_points: 2
-  heldout_episodes: 3
+  offline_steps: 100
+  online_steps: 1600       # one PF-GRPO iteration of 4 groups x 8 episodes x 50 steps
+  eval_episodes: 5
+  curve_points: 1
+  heldout_episodes: 2
   hyperparams:
     ppo_dense: {n_envs: 2, n_steps: 400, batch_size: 200}
 

@@ -1,0 +1,61 @@
+"""The ``pfrl-zoo benchmark`` subcommand: its flags and handler (``pfrl_gym.zoo.cli`` adds it to the parser).
+
+::
+
+    pfrl-zoo benchmark --suite smoke
+    pfrl-zoo benchmark --suite mw-dev --seeds 3 --jobs 2
+    pfrl-zoo benchmark --suite my_tasks.yml --budget 20000 --out results/mine
+    pfrl-zoo benchmark --suite mw-dev --ray --ray-address auto
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+__all__ = ["add_benchmark_parser"]
+
+
+def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "benchmark",
+        help="every arm of the PF-RL protocol on every task and seed of a suite, with a report",
+        description="Run (or resume) a benchmark suite of zoo_configs/benchmarks.yml or a YAML file; "
+        "writes benchmarks/<suite>/results.md, results.csv and PNG curves.",
+    )
+    parser.add_argument("--suite", required=True, help="a suite name (smoke, mw-dev, aloha, ...) or a YAML path")
+    parser.add_argument("--seeds", type=int, default=None, help="run seeds 0..K-1 (default: the suite's)")
+    parser.add_argument("--budget", type=int, default=None, help="env steps of the online arms (default: suite's)")
+    parser.add_argument("--arms", nargs="+", default=None, help="only these arms (and the arms they start from)")
+    parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (local processes)")
+    parser.add_argument("--out", default=None, help="output folder (default: benchmarks/<suite>)")
+    parser.add_argument("--num-threads", type=int, default=1, help="torch threads per run")
+    parser.add_argument("--ray", action="store_true", help="dispatch runs as Ray tasks (pip install 'pfrl-gym[ray]')")
+    parser.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); needs --ray")
+    parser.add_argument("--list", action="store_true", help="list the suites of zoo_configs/benchmarks.yml and exit")
+    parser.set_defaults(handler=_benchmark)
+
+
+def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from dataclasses import replace
+
+    from pfrl_gym.zoo.benchmark.runner import run_suite
+    from pfrl_gym.zoo.benchmark.suite import list_suites, load_suite
+    from pfrl_gym.zoo.executors import make_executor
+
+    if args.list:
+        print("\n".join(list_suites()))
+        return 0
+    suite = load_suite(args.suite).with_overrides(seeds=args.seeds, budget=args.budget)
+    if args.arms:
+        suite = replace(suite, arms=tuple(args.arms))
+    out = Path(args.out) if args.out else Path("benchmarks") / suite.name
+    command = "pfrl-zoo " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
+    try:
+        outcome = run_suite(suite, out, executor, command, threads=args.num_threads)
+    finally:
+        executor.shutdown()
+    return 0 if outcome.ok else 1

@@ -1,0 +1,111 @@
+"""pfrl-zoo benchmark: suites, fingerprints, verdicts, and the smoke suite end to end (run, report, resume, failure)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from pfrl_gym.zoo.benchmark.report import verdict
+from pfrl_gym.zoo.benchmark.runs import RunKey, run_dir
+from pfrl_gym.zoo.benchmark.suite import Suite, list_suites, load_suite
+from pfrl_gym.zoo.cli import main
+from pfrl_gym.zoo.errors import ZooError
+
+
+def test_the_issue_suites_are_defined_and_valid():
+    names = list_suites()
+    for name in ("smoke", "mw-dev", "aloha"):
+        assert name in names
+        suite = load_suite(name)
+        assert suite.seeds and suite.tasks
+    assert len(load_suite("mw-dev").tasks) == 4
+
+
+def test_parents_are_added_and_order_follows_the_protocol():
+    suite = Suite(name="s", tasks=("pfrl_gym/PointReach-v0",), arms=("pf_awr_pf_grpo", "bc_grpo"))
+    assert suite.arms == ("bc", "pf_awr", "bc_grpo", "pf_awr_pf_grpo")
+
+
+def test_bad_suites_are_refused_with_the_fix(tmp_path):
+    with pytest.raises(ZooError, match="unknown arm"):
+        Suite(name="s", tasks=("pfrl_gym/PointReach-v0",), arms=("dreamer",))
+    with pytest.raises(ZooError, match="unknown suite"):
+        load_suite("no-such-suite")
+    path = tmp_path / "mine.yml"
+    path.write_text("tasks: [pfrl_gym/PointReach-v0]\nsedes: [0]\n")
+    with pytest.raises(ZooError, match="unknown key.*sedes"):
+        load_suite(path)
+    path.write_text("tasks: [pfrl_gym/PointReach-v0]\nseeds: [3, 4]\n")
+    assert load_suite(path).seeds == (3, 4) and load_suite(path).name == "mine"
+
+
+def test_fingerprints_change_with_what_a_run_depends_on():
+    suite = load_suite("smoke")
+    task = suite.tasks[0]
+    longer = suite.with_overrides(budget=suite.online_steps * 2)
+    assert longer.fingerprint("bc", task) == suite.fingerprint("bc", task)  # offline arms: gradient steps
+    assert longer.fingerprint("bc_grpo", task) != suite.fingerprint("bc_grpo", task)
+    more_seeds = suite.with_overrides(seeds=3)
+    assert more_seeds.seeds == (0, 1, 2)
+    assert more_seeds.fingerprint("bc_grpo", task) == suite.fingerprint("bc_grpo", task)
+
+
+def test_verdicts_need_a_margin_beyond_the_seed_spread():
+    assert verdict(np.array([0.8, 0.8, 0.8]), np.array([0.5, 0.5, 0.5])) == "wins"
+    assert verdict(np.array([0.5, 0.5, 0.5]), np.array([0.8, 0.8, 0.8])) == "loses"
+    assert verdict(np.array([0.53, 0.53]), np.array([0.5, 0.5])) == "ties"  # below 0.05
+    assert verdict(np.array([0.9, 0.3]), np.array([0.5, 0.5])) == "ties"  # inside the spread
+
+
+def _read_csv(path):
+    with path.open() as file:
+        return list(csv.DictReader(file))
+
+
+def test_smoke_suite_runs_every_arm_writes_the_report_and_resumes(tmp_path, capsys):
+    out = tmp_path / "smoke"
+    assert main(["benchmark", "--suite", "smoke", "--out", str(out), "--jobs", "1"]) == 0
+    suite = load_suite("smoke")
+    rows = _read_csv(out / "results.csv")
+    assert sorted({row["arm"] for row in rows}) == sorted(suite.arms)
+    for row in rows:
+        if row["arm"] != "progress_heads":
+            assert 0.0 <= float(row["success"]) <= 1.0
+    report = (out / "results.md").read_text()
+    for heading in ("## Summary", "## Final success rate", "## Training time", "## Progress signal quality"):
+        assert heading in report
+    assert "offline: PF-AWR vs BC" in report and "commit:" in report
+    assert list(out.glob("curves_*.png")) and list(out.glob("value_*.png"))
+    online = json.loads((run_dir(out, RunKey(suite.tasks[0], "bc_pf_grpo", 0)) / "result.json").read_text())
+    parent = json.loads((run_dir(out, RunKey(suite.tasks[0], "bc", 0)) / "result.json").read_text())
+    assert online["curve"]["steps"][0] == 0 and online["curve"]["success"][0] == parent["success"]
+    assert online["steps"] >= suite.online_steps
+    heads = json.loads((run_dir(out, RunKey(suite.tasks[0], "progress_heads", 0)) / "result.json").read_text())
+    assert set(heads["scores"]) == {"progress field", "direct scalar", "MLP readout"}
+
+    # a second invocation redoes nothing
+    stamps = {path: path.stat().st_mtime_ns for path in out.glob("runs/*/*/seed*/result.json")}
+    capsys.readouterr()
+    assert main(["benchmark", "--suite", "smoke", "--out", str(out)]) == 0
+    assert f"{len(stamps)} of {len(stamps)} runs already finished" in capsys.readouterr().out
+    assert stamps == {path: path.stat().st_mtime_ns for path in out.glob("runs/*/*/seed*/result.json")}
+
+
+def test_a_failed_run_is_reported_its_children_skipped_and_the_rest_finish(tmp_path, capsys):
+    path = tmp_path / "broken.yml"
+    path.write_text(
+        "tasks: [pfrl_gym/PointReach-v0]\nseeds: [0]\narms: [bc_grpo, pf_awr]\ndemos: 6\ndemo_noise: 1.0\n"
+        "offline_steps: 20\nonline_steps: 100\neval_episodes: 2\ncurve_points: 1\n"
+        "hyperparams: {bc: {not_a_pfawr_argument: 1}}\n"
+    )
+    out = tmp_path / "broken"
+    assert main(["benchmark", "--suite", str(path), "--out", str(out)]) == 1
+    printed = capsys.readouterr().out
+    assert "FAILED pfrl_gym/PointReach-v0 bc seed 0" in printed and "not_a_pfawr_argument" in printed
+    report = (out / "results.md").read_text()
+    assert "skipped pfrl_gym/PointReach-v0 bc_grpo seed 0" in report
+    assert (run_dir(out, RunKey("pfrl_gym/PointReach-v0", "bc", 0)) / "error.txt").is_file()
+    assert [row["arm"] for row in _read_csv(out / "results.csv")] == ["pf_awr"]
