@@ -5,6 +5,7 @@
     pfrl-zoo benchmark --suite smoke
     pfrl-zoo benchmark --suite mw-dev --seeds 3 --jobs 2
     pfrl-zoo benchmark --suite my_tasks.yml --budget 20000 --out results/mine
+    pfrl-zoo benchmark --suite mw-dev --arms bc pf_awr --report benchmarks/offline.md   # a view, runs reused
     pfrl-zoo benchmark --suite mw-dev --ray --ray-address auto
 """
 
@@ -29,8 +30,12 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seeds", type=int, default=None, help="run seeds 0..K-1 (default: the suite's)")
     parser.add_argument("--budget", type=int, default=None, help="env steps of the online arms (default: suite's)")
     parser.add_argument("--arms", nargs="+", default=None, help="only these arms (and the arms they start from)")
+    parser.add_argument("--tasks", nargs="+", default=None, help="only these env ids (default: the suite's)")
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (local processes)")
     parser.add_argument("--out", default=None, help="output folder (default: benchmarks/<suite>)")
+    parser.add_argument(
+        "--report", default=None, help="markdown report path (default: <out>/results.md); CSV and PNGs beside it"
+    )
     parser.add_argument("--num-threads", type=int, default=1, help="torch threads per run")
     parser.add_argument("--ray", action="store_true", help="dispatch runs as Ray tasks (pip install 'pfrl-gym[ray]')")
     parser.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); needs --ray")
@@ -51,11 +56,13 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     suite = load_suite(args.suite).with_overrides(seeds=args.seeds, budget=args.budget)
     if args.arms:
         suite = replace(suite, arms=tuple(args.arms))
+    if args.tasks:
+        suite = replace(suite, tasks=tuple(args.tasks))
     out = Path(args.out) if args.out else Path("benchmarks") / suite.name
     command = "pfrl-zoo " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
     try:
-        outcome = run_suite(suite, out, executor, command, threads=args.num_threads)
+        outcome = run_suite(suite, out, executor, command, threads=args.num_threads, report=args.report)
     finally:
         executor.shutdown()
     return 0 if outcome.ok else 1

@@ -81,7 +81,7 @@ def _write_csv(path: Path, records: Mapping[Any, Mapping[str, Any]]) -> None:
             writer.writerow({**record, "train_seconds": _train_seconds(record)})
 
 
-def _learning_curves(suite: Suite, out: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
+def _learning_curves(suite: Suite, path: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
     """Success vs env steps of every online arm (mean and seed range); offline arms as levels at step 0."""
     figure, axes = plt.subplots(figsize=(7, 4.5))
     drawn = 0
@@ -108,13 +108,12 @@ def _learning_curves(suite: Suite, out: Path, task: str, records: Mapping[Any, M
     axes.grid(alpha=0.3)
     axes.legend(fontsize=7)
     axes.set_title(f"{task}: mean over {len(suite.seeds)} seeds (band: min-max)")
-    path = out / f"curves_{EnvironmentName(task)}.png"
     figure.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(figure)
     return path
 
 
-def _value_curves(out: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
+def _value_curves(out: Path, path: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
     """The PF-AWR field along three demonstrations of seed 0 (``pfrl-zoo plot value``)."""
     from pfrl_gym.zoo.benchmark.runs import demos_dir
     from pfrl_gym.zoo.plot import plot_value
@@ -122,7 +121,6 @@ def _value_curves(out: Path, task: str, records: Mapping[Any, Mapping[str, Any]]
     runs = _by(records, task, "pf_awr")
     if not runs:
         return None
-    path = out / f"value_{EnvironmentName(task)}.png"
     try:
         plot_value(runs[0]["run_path"], path, dataset=str(demos_dir(out, task).resolve()), episodes=(0, 1, 2))
     except Exception as error:  # noqa: BLE001  (a missing picture must not lose the tables)
@@ -222,12 +220,27 @@ def write_report(
     skipped: Mapping[Any, str],
     command: str,
     started: float,
+    report: Path | None = None,
 ) -> Path:
-    """Write ``results.md``, ``results.csv`` and the PNGs into ``out``; the path of ``results.md``."""
-    _write_csv(out / RESULTS_CSV, records)
+    """Write the report and return its path.
+
+    :param out: the suite's folder (its runs and demos).
+    :param report: the markdown file (default ``<out>/results.md``); the CSV and the PNGs go
+        beside it, named after its stem (``results.csv``, ``curves_<Env>.png``; for
+        ``offline.md``: ``offline.csv``, ``offline_curves_<Env>.png``).
+    """
+    report = Path(report) if report is not None else out / RESULTS_MD
+    folder, stem = report.parent, report.stem
+    prefix = "" if stem == Path(RESULTS_MD).stem else f"{stem}_"
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_csv(folder / f"{stem}.csv", records)
     pictures = []
     for task in suite.tasks:
-        for picture in (_learning_curves(suite, out, task, records), _value_curves(out, task, records)):
+        name = EnvironmentName(task)
+        for picture in (
+            _learning_curves(suite, folder / f"{prefix}curves_{name}.png", task, records),
+            _value_curves(out, folder / f"{prefix}value_{name}.png", task, records) if "pf_awr" in suite.arms else None,
+        ):
             if picture is not None:
                 pictures.append(picture)
     problems = [f"- FAILED {key}: {message}" for key, message in sorted(failed.items())]
@@ -277,7 +290,6 @@ def write_report(
         body += ["## Progress signal quality", "", *progress, ""]
     if problems:
         body += ["## Runs that did not finish", "", *problems, ""]
-    body += ["## Pictures", "", *[f"- `{p.name}`" for p in pictures], ""]
-    path = out / RESULTS_MD
-    path.write_text("\n".join(body))
-    return path
+    body += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures], ""]
+    report.write_text("\n".join(body))
+    return report

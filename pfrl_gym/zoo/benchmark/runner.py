@@ -69,11 +69,14 @@ def run_suite(
     command: str,
     threads: int = 1,
     verbose: int = 1,
+    report: str | Path | None = None,
 ) -> SuiteOutcome:
     """Run (or resume) ``suite`` into ``out_dir`` through ``executor`` and write its report.
 
     :param command: the command line, for the report's provenance.
     :param threads: torch threads per run.
+    :param report: where the markdown report goes (default ``<out_dir>/results.md``; see
+        :func:`~pfrl_gym.zoo.benchmark.report.write_report`).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -124,7 +127,9 @@ def run_suite(
         submit_ready()
     for key in waiting:  # only left when a parent is missing from the suite
         outcome.skipped[key] = "its parent is not part of the suite"
-    outcome.report = write_report(suite, out, outcome.records, outcome.failed, outcome.skipped, command, started)
+    outcome.report = write_report(
+        suite, out, outcome.records, outcome.failed, outcome.skipped, command, started, report
+    )
     if verbose:
         print(f"report: {outcome.report}", flush=True)
     return outcome
