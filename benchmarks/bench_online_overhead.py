@@ -127,16 +127,26 @@ def measure(env_id: str, checkpoint: Path, iterations: int) -> dict[str, dict[st
     return results
 
 
+def pf_share(result: dict[str, float]) -> float:
+    """Seconds of the Progress-Field phases over those of the phases GRPO has too, within the same iterations.
+
+    Both sums come from the same iterations, so unlike ratios across variants a change of
+    the machine's load hardly moves this one.
+    """
+    field_work = result["field_update"] + result["scoring"] + result["diagnostics"]
+    return field_work / (result["rollout"] + result["policy_update"])
+
+
 def table(env_id: str, results: dict[str, dict[str, float]]) -> str:
     header = "| variant | s / iteration | env steps / iteration | s / 1k env steps | ratio to grpo (per 1k steps) | "
-    header += " | ".join(f"{phase} s" for phase in PHASES) + " | rollout success |"
+    header += " | ".join(f"{phase} s" for phase in PHASES) + " | PF phases / GRPO phases | rollout success |"
     lines = [f"### {env_id}", "", header, "|" + "---|" * (7 + len(PHASES))]
     base = results["grpo"]["per_1k"]
     for variant, r in results.items():
         phases = " | ".join(f"{r[phase]:.3f}" for phase in PHASES)
         lines.append(
             f"| {variant} | {r['seconds']:.2f} | {r['env_steps']:.0f} | {r['per_1k']:.3f} | "
-            f"{r['per_1k'] / base:.3f} | {phases} | {r['success']:.2f} |"
+            f"{r['per_1k'] / base:.3f} | {phases} | {pf_share(r):.3f} | {r['success']:.2f} |"
         )
     return "\n".join(lines)
 
@@ -162,7 +172,10 @@ def main() -> None:
 From the same BC checkpoint ({args.bc_steps} steps on {args.demos} demos, noise {args.demo_noise}), each
 variant runs 1 warm-up + {args.iterations} counted iterations of 4 groups x 8 rollouts (chunk 5), interleaved.
 Phase columns are seconds per iteration (PFGRPO's `time/<phase>_s`); `s / iteration` is the wall clock of
-`learn` for one iteration (phases plus logging). The ratio divides seconds per 1k env steps by grpo's.
+`learn` for one iteration (phases plus logging). The ratio divides seconds per 1k env steps by grpo's;
+it carries the machine's load changes between iterations (the rollout column shows how much). "PF phases /
+GRPO phases" is (field_update + scoring + diagnostics) / (rollout + policy_update) of the same iterations:
+the overhead the field adds to a GRPO iteration, robust to load.
 
 {chr(10).join(s + chr(10) for s in sections)}
 """
