@@ -13,27 +13,14 @@ import pytest
 import torch
 from conftest import Recorder, rollout_expert
 from stable_baselines3.common.logger import Logger
+from test_pf_awr import POINT_REACH, H, deterministic_success
 
-from pfrl_gym.algos.groups import make_group_vec_env
 from pfrl_gym.algos.pf_awr import PFAWR, ExpertTakeover, PFAWROnline
 from pfrl_gym.algos.pf_awr.intervention import stall_step
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 
-POINT_REACH = "pfrl_gym/PointReach-v0"
-H = 2
+# the rise test was measured with these sizes (test_pf_awr.py's are smaller)
 SMALL = dict(batch_size=64, policy_kwargs=dict(trunk="mlp", mlp_hidden=(64, 64)), field_kwargs=dict(hidden_dim=64))
-
-
-def deterministic_success(model: PFAWR, n_episodes: int = 100, seed: int = 10_000) -> float:
-    """Deterministic success over ``n_episodes`` held-out reset seeds, batched."""
-    envs = make_group_vec_env(POINT_REACH, n_episodes, 1, chunk_size=H, seed=seed, instruction=False)
-
-    def act(observations):
-        with torch.no_grad():
-            actions, log_probs, _ = model.policy.forward(observations, deterministic=True)
-        return actions.numpy(), log_probs.numpy(), None
-
-    return envs.collect_episodes(act, iteration=0, terminal_features=False)[1].success_rate
 
 
 def clean_demos(n: int) -> list:
@@ -126,7 +113,7 @@ def test_success_rises_from_a_weak_bc_policy(weak_bc):
     )
     model.learn(7000, log_interval=0)
     after = deterministic_success(model)
-    # measured: 0.11 -> 0.91 (seeds 1, 2 of the same protocol: 0.07 -> 0.75, 0.08 -> 0.84)
+    # measured: 0.11 -> 0.85 after 24 iterations (seeds 1, 2 of the same protocol: 0.07 -> 0.72, 0.08 -> 0.92)
     assert before < 0.2 and after > before + 0.4, (before, after)
 
 

@@ -58,10 +58,14 @@ class PFAWROnline(PFAWR):
     one layout, ``chunk_size = H`` and ``d = (g - t) / H`` chunks, a PF-AWR/BC checkpoint's field
     continues as it is (no rechunking), and imitation targets are the actions that really ran.
 
-    Failed rollouts. They always train the field. Imitating them with their prototype-goal
-    weights (``imitate_failures=True``) was measured against leaving them out on PointReach
-    from a weak BC start (``benchmarks/pf_awr_online.md``): see the value of
-    ``imitate_failures`` below for the default this measurement picked.
+    Failed rollouts always train the field (and, through its prototypes, score against the
+    task prototype), but are not imitated by default (``imitate_failures=False``, as offline).
+    Measured on PointReach (H = 2) from BC on 10 clean demos for 150 steps (deterministic
+    success 0.11 / 0.07 / 0.08 on 100 held-out starts, seeds 0 / 1 / 2), 8 sampled rollouts and
+    100 steps per iteration, beta 1.5: imitating failures with their prototype-goal weights
+    learned faster at first (mean success after 10 iterations 0.43 vs 0.29) and then fell
+    behind (after 20 / 30 / 40 iterations 0.68 / 0.82 / 0.89 vs 0.76 / 0.90 / 0.93, about
+    10k env steps at 40); leaving them out was better or equal on every seed from iteration 30.
 
     One ``learn`` timestep is one env step (rollouts plus the corrections' env steps);
     callbacks run once per iteration. Logs: everything PF-AWR logs (averaged over the
@@ -309,13 +313,14 @@ class PFAWROnline(PFAWR):
         metrics.update(
             {
                 "rollout/interventions": float(len(corrections)),
-                "rollout/intervention_success_rate": float(np.mean([t.success for t in corrections] or [np.nan])),
                 "rollout/intervention_env_steps": float(sum(_expert_steps(t) for t in corrections)),
                 "dataset/episodes": float(len(self.progress_field.buffer)),
                 "dataset/steps": float(self.progress_field.buffer.num_steps),
                 **{f"dataset/{source}_episodes": float(n) for source, n in self.dataset_counts().items()},
             }
         )
+        if corrections:
+            metrics["rollout/intervention_success_rate"] = float(np.mean([t.success for t in corrections]))
         if self.diagnostics_interval and self.iteration % self.diagnostics_interval == 0:
             flat = [as_policy_trajectory(t, self.observation_space) for t in rollouts]
             metrics.update(progress_diagnostics(self.progress_field, flat, self.encoder, prefix="rollout"))
