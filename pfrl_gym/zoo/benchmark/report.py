@@ -162,6 +162,9 @@ def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
         ("progress/voc_failure", "VOC failures (last)"),
         ("progress/voc_success", "VOC successes (last)"),
         ("train/clip_fraction:mean", "clip fraction (mean)"),
+        ("time/rollout_s:mean", "rollout s/iter"),
+        ("time/field_update_s:mean", "field update s/iter"),
+        ("time/policy_update_s:mean", "policy update s/iter"),
     )
     lines = ["| task | arm | " + " | ".join(name for _, name in columns) + " |", "|---|---|" + "---:|" * len(columns)]
     for task in suite.tasks:

@@ -49,8 +49,14 @@ DIAGNOSTIC_KEYS = (
     "train/approx_kl",
     "train/clip_fraction",
     "train/weight_mean",
-    "train/weight_clipped",
-    "rollout/dataset_episodes",
+    "train/weight_clipped_fraction",
+    "train/imitated_fraction",
+    "dataset/episodes",
+    "time/rollout_s",
+    "time/field_update_s",
+    "time/scoring_s",
+    "time/diagnostics_s",
+    "time/policy_update_s",
 )
 
 RunRecord = dict[str, Any]
