@@ -21,8 +21,14 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from rl_zoo3.utils import StoreDict
+
+
+if TYPE_CHECKING:
+    from pfrl_gym.zoo.runs import TrainOptions
 
 __all__ = ["build_parser", "main"]
 
@@ -106,6 +112,15 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
         help="torch threads (1 is fastest for these small models on CPU; -1: torch's default)",
     )
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: progress and logs")
+    several = parser.add_argument_group("several seeds (docs/scaling.md)")
+    several.add_argument(
+        "--seeds", type=int, nargs="+", default=None, metavar="SEED", help="one ordinary run per seed (not with --seed)"
+    )
+    several.add_argument("--jobs", type=int, default=1, help="--seeds runs at a time in local processes")
+    several.add_argument("--ray", action="store_true", help="run each seed as a Ray task (pfrl-gym[ray])")
+    several.add_argument(
+        "--ray-address", type=str, default=None, help="Ray cluster to join, e.g. auto (default: a local instance)"
+    )
     parser.set_defaults(handler=_train)
 
 
@@ -218,7 +233,6 @@ _RESUME_KEEPS = ("resume", "n_timesteps", "log_folder", "algo", "env", "device",
 
 def _train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from pfrl_gym.zoo.errors import ZooError
-    from pfrl_gym.zoo.runs import TrainOptions
     from pfrl_gym.zoo.train import resume, train
 
     if args.resume is not None:
@@ -232,7 +246,18 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         return 0
     if args.algo is None or args.env is None:
         raise ZooError("train needs --algo and --env (or --resume RUN)")
-    options = TrainOptions(
+    if args.seeds is not None:
+        return _train_seeds(args, _train_options(args))
+    if args.jobs != 1 or args.ray or args.ray_address is not None:
+        raise ZooError("--jobs, --ray and --ray-address dispatch the runs of --seeds; add --seeds S1 S2 ...")
+    train(_train_options(args))
+    return 0
+
+
+def _train_options(args: argparse.Namespace) -> TrainOptions:
+    from pfrl_gym.zoo.runs import TrainOptions
+
+    return TrainOptions(
         algo=args.algo,
         env_id=args.env,
         n_timesteps=args.n_timesteps,
@@ -253,8 +278,83 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         device=args.device,
         verbose=args.verbose,
     )
-    train(options)
-    return 0
+
+
+def _train_seed(options: TrainOptions, num_threads: int) -> tuple[str, str]:
+    """One ``--seeds`` run in a worker process: its run folder and last evaluation, as plain strings.
+
+    Plain strings, because under ``python -m pfrl_gym.zoo.cli`` this module is ``__main__``, whose
+    classes a spawned worker could not send back.
+    """
+    from pfrl_gym.zoo.train import train
+
+    if num_threads > 0:
+        import torch
+
+        torch.set_num_threads(num_threads)
+    result = train(options)
+    return str(result.run.path), result.last_eval.summary() if result.last_eval else "not evaluated"
+
+
+def _absolute_paths(options: TrainOptions) -> TrainOptions:
+    """``options`` with its folder and file flags made absolute, so that a worker anywhere finds them.
+
+    ``--dataset`` and ``--pretrained`` change only when they name an existing path (a dataset may be a Minari id).
+    """
+    outputs = {name: getattr(options, name) for name in ("log_folder", "tensorboard_log") if getattr(options, name)}
+    inputs = {
+        name: value
+        for name in ("conf_file", "dataset", "pretrained")
+        if (value := getattr(options, name)) is not None and os.path.exists(value)
+    }
+    return replace(options, **{name: os.path.abspath(value) for name, value in {**outputs, **inputs}.items()})
+
+
+def _train_seeds(args: argparse.Namespace, options: TrainOptions) -> int:
+    """``train --seeds``: each seed an ordinary run, dispatched by :func:`~pfrl_gym.zoo.executors.make_executor`.
+
+    Prints one line per seed as it finishes; exit status 1 if any seed failed (the others still finish).
+    """
+    from concurrent.futures import as_completed
+
+    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.config import resolve_config
+    from pfrl_gym.zoo.envs import check_env_id
+    from pfrl_gym.zoo.errors import ZooError
+    from pfrl_gym.zoo.executors import RunResources, failure_message, make_executor
+
+    if args.seed != -1:
+        raise ZooError(f"--seed {args.seed} and --seeds both choose seeds; keep one")
+    repeated = sorted({seed for seed in args.seeds if args.seeds.count(seed) > 1})
+    if repeated:
+        raise ZooError(f"--seeds repeats {', '.join(map(str, repeated))}; give each seed once")
+    spec = get_algo(options.algo)  # flag mistakes fail here once, not in every worker
+    check_env_id(options.env_id)
+    resolve_config(
+        spec, options.env_id, options.conf_file, options.hyperparams, options.env_kwargs, options.n_timesteps
+    )
+    resources = RunResources(
+        cpus=float(max(args.num_threads, 1)), gpus=1.0 if options.device.startswith("cuda") else 0.0
+    )
+    options = _absolute_paths(options)  # Ray workers do not run in this directory
+    executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
+    failed = 0
+    try:
+        futures = {
+            executor.submit(_train_seed, replace(options, seed=seed), args.num_threads, resources=resources): seed
+            for seed in args.seeds
+        }
+        for future in as_completed(futures):
+            try:
+                run_dir, evaluation = future.result()
+                print(f"seed {futures[future]}: {run_dir}: {evaluation}", flush=True)
+            except Exception as error:  # noqa: BLE001  (reported; the other seeds go on)
+                failed += 1
+                print(f"seed {futures[future]}: failed: {failure_message(error)}", flush=True)
+    finally:
+        executor.shutdown()
+    print(f"{len(args.seeds) - failed}/{len(args.seeds)} seeds finished", flush=True)
+    return 1 if failed else 0
 
 
 def _latest_run(args: argparse.Namespace) -> str:

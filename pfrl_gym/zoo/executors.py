@@ -1,0 +1,226 @@
+"""Where the runs of a multi-run command execute: local processes, or Ray tasks on a cluster.
+
+A multi-run command (``pfrl-zoo train --seeds``, ``pfrl-zoo benchmark``) hands each run to a
+:class:`RunExecutor` as a picklable function and its arguments, and gets a
+:class:`concurrent.futures.Future` of the function's return value back::
+
+    executor = make_executor(jobs=2)                    # or make_executor(1, ray=True, ray_address="auto")
+    try:
+        futures = [executor.submit(train_one, options, resources=RunResources(cpus=1)) for options in runs]
+        results = [future.result() for future in futures]
+    finally:
+        executor.shutdown()
+
+Runs are independent: each writes its own run folder (under a path given in its arguments, which
+on a cluster must be storage every node sees) and returns a small result record; the driver
+collects the records and writes any tables itself. Nothing here imports Ray unless a
+:class:`RayExecutor` is made (``pfrl-zoo`` without ``--ray`` never imports it). ``docs/scaling.md``
+says how to use a cluster.
+
+Failures are reported, never dropped: an exception raised by a run reaches its future (with the
+worker's traceback text); a worker process that dies (killed, out of memory) fails its future with
+:class:`concurrent.futures.process.BrokenProcessPool` locally (and, as the pool is then unusable,
+every run not yet finished), and is retried ``max_retries`` times under Ray before its future fails
+with Ray's ``WorkerCrashedError``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol, TypeVar, runtime_checkable
+
+from pfrl_gym.zoo.errors import ZooError
+
+__all__ = [
+    "RAY_INSTALL_HINT",
+    "LocalExecutor",
+    "RayExecutor",
+    "RunExecutor",
+    "RunResources",
+    "failure_message",
+    "make_executor",
+]
+
+T = TypeVar("T")
+
+RAY_INSTALL_HINT = 'pip install "pfrl-gym[ray]"'
+
+
+@dataclass(frozen=True)
+class RunResources:
+    """What one run asks of the machine it runs on (Ray schedules by it; local processes ignore it).
+
+    :param cpus: CPU cores (Ray's ``num_cpus``); fractions share a core.
+    :param gpus: GPUs (Ray's ``num_gpus``); fractions share a GPU.
+    """
+
+    cpus: float = 1.0
+    gpus: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.cpus < 0 or self.gpus < 0:
+            raise ZooError(f"run resources must be >= 0, got cpus={self.cpus}, gpus={self.gpus}")
+
+
+@runtime_checkable
+class RunExecutor(Protocol):
+    """Runs picklable functions somewhere and returns futures of their results."""
+
+    def submit(self, fn: Callable[..., T], /, *args: Any, resources: RunResources) -> concurrent.futures.Future[T]:
+        """Start ``fn(*args)`` with ``resources``; the future holds its return value or its exception."""
+        ...
+
+    def shutdown(self) -> None:
+        """Release the workers (waits for the runs still running)."""
+        ...
+
+
+class _ShutdownOnExit:
+    """``with executor:`` calls :meth:`shutdown` on the way out."""
+
+    def shutdown(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.shutdown()
+
+
+class LocalExecutor(_ShutdownOnExit):
+    """``jobs`` runs at a time in fresh ``spawn`` processes of this machine (resources are not checked).
+
+    Spawned processes import everything anew (no CUDA or thread state is inherited), so ``fn``
+    must be importable: a module-level function, not a lambda or a nested function.
+
+    :param jobs: processes at a time (>= 1).
+    :param in_process: run each function at once in this process instead (``jobs`` must be 1):
+        for debugging, since breakpoints and tracebacks then work as usual.
+    """
+
+    def __init__(self, jobs: int = 1, in_process: bool = False) -> None:
+        if jobs < 1:
+            raise ZooError(f"--jobs must be >= 1, got {jobs}")
+        if in_process and jobs != 1:
+            raise ZooError(f"in-process runs execute one at a time; use jobs=1 (got {jobs}) or in_process=False")
+        self.jobs = jobs
+        self.in_process = in_process
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        if not in_process:
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                max_workers=jobs, mp_context=multiprocessing.get_context("spawn")
+            )
+
+    def submit(self, fn: Callable[..., T], /, *args: Any, resources: RunResources) -> concurrent.futures.Future[T]:
+        if self._pool is not None:
+            return self._pool.submit(fn, *args)
+        future: concurrent.futures.Future[T] = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args))
+        except Exception as error:  # noqa: BLE001  (the future carries it, as a process pool's would)
+            future.set_exception(error)
+        return future
+
+    def shutdown(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+
+
+class RayExecutor(_ShutdownOnExit):
+    """Each run is a Ray task asking for its :class:`RunResources`, on a local Ray instance or a cluster.
+
+    Ray is imported here and nowhere else. If Ray is not initialised yet, ``ray.init`` is called
+    with ``address``, without a dashboard: ``None`` joins the cluster in ``RAY_ADDRESS`` if that is
+    set (as in a ``ray job submit`` driver) and otherwise starts a new local instance for this
+    executor; ``"auto"`` joins the cluster started on this machine with ``ray start`` (an error if
+    there is none); ``"host:6379"`` a given one, ``"ray://host:10001"`` through Ray Client. If Ray is
+    initialised already, that connection is used, and left open by :meth:`shutdown`.
+
+    Worker deaths (a killed or crashed process, a lost node) are retried up to ``max_retries``
+    times; an exception raised by ``fn`` is not retried: its future raises it as Ray's
+    ``RayTaskError``, an instance of the original exception's class whose message holds the
+    worker's traceback (:func:`failure_message` gives the original one-line message).
+
+    :param address: cluster to join (``ray.init(address=...)``).
+    :param max_retries: re-executions of a run whose worker died (>= 0).
+    :param init_kwargs: further ``ray.init`` keywords, e.g. ``{"num_cpus": 2}`` for a local instance.
+    """
+
+    def __init__(
+        self, address: str | None = None, max_retries: int = 2, init_kwargs: dict[str, Any] | None = None
+    ) -> None:
+        if max_retries < 0:
+            raise ZooError(f"max_retries must be >= 0, got {max_retries}")
+        try:
+            import ray
+        except ImportError as error:
+            raise ZooError(f"--ray needs Ray, which is not installed; install it with {RAY_INSTALL_HINT}") from error
+        self._ray = ray
+        self.max_retries = max_retries
+        self._started_ray = not ray.is_initialized()
+        if self._started_ray:
+            # include_dashboard only matters when a local instance is started; Ray ignores it when joining
+            kwargs = {"include_dashboard": False, "ignore_reinit_error": True, **(init_kwargs or {})}
+            if address is None and "RAY_ADDRESS" not in os.environ:
+                address = "local"  # not a cluster found by chance in /tmp/ray (perhaps a dead one)
+            try:
+                ray.init(address=address, **kwargs)
+            except ConnectionError as error:
+                raise ZooError(
+                    f"no Ray cluster at {address!r} ({error}); start one with `ray start --head` "
+                    "or leave --ray-address out for a local instance"
+                ) from error
+        self._remote_functions: dict[Callable[..., Any], Any] = {}
+
+    def submit(self, fn: Callable[..., T], /, *args: Any, resources: RunResources) -> concurrent.futures.Future[T]:
+        remote = self._remote_functions.get(fn)
+        if remote is None:  # export each function to the cluster once
+            remote = self._remote_functions[fn] = self._ray.remote(fn)
+        task = remote.options(
+            num_cpus=resources.cpus,
+            num_gpus=resources.gpus,
+            max_retries=self.max_retries,
+            retry_exceptions=False,
+        )
+        return task.remote(*args).future()
+
+    def shutdown(self) -> None:
+        if self._started_ray and self._ray.is_initialized():
+            self._ray.shutdown()
+
+    def cluster_resources(self) -> dict[str, float]:
+        """The cluster's total resources (``{"CPU": 16.0, "GPU": 2.0, ...}``), e.g. to size a run request."""
+        return dict(self._ray.cluster_resources())
+
+
+def make_executor(jobs: int = 1, ray: bool = False, ray_address: str | None = None) -> RunExecutor:
+    """The executor of ``--jobs J [--ray [--ray-address A]]``: ``J`` local processes, or Ray tasks.
+
+    ``jobs`` is ignored under Ray (the cluster's free resources decide how many runs run at once).
+    :class:`ZooError` if ``ray`` is asked for but not installed, or ``ray_address`` is given without it.
+    """
+    if ray:
+        return RayExecutor(address=ray_address)
+    if ray_address is not None:
+        raise ZooError("--ray-address names a Ray cluster; add --ray to run there")
+    return LocalExecutor(jobs)
+
+
+def failure_message(error: BaseException) -> str:
+    """One line for a failed run: ``ValueError: bad seed``, without Ray's traceback text.
+
+    A Ray task's exception is reported by the exception it wraps (``RayTaskError.cause``), so the
+    line is the same in local and Ray mode; other errors (``WorkerCrashedError``, ``BrokenProcessPool``,
+    ...) by their own message.
+    """
+    ray_exceptions = sys.modules.get("ray.exceptions")  # loaded if the error can be one of Ray's
+    if ray_exceptions is not None and isinstance(error, ray_exceptions.RayTaskError):
+        error = error.cause
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
