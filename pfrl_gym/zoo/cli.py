@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING
 
 from rl_zoo3.utils import StoreDict
 
-
 if TYPE_CHECKING:
     from pfrl_gym.zoo.runs import TrainOptions
 
