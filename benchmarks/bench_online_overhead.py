@@ -15,7 +15,9 @@ Their iterations are interleaved (one of each in turn, order rotating), so a cha
 the shared machine's load hits all alike; the first iteration of each is a warm-up and
 not counted. Iteration ``i`` of every variant resets its groups from the same seeds;
 episode lengths differ with the policy (successes stop early), so the ratio is taken per
-1k env steps. Phase seconds are the ``time/<phase>_s`` values PFGRPO logs. Writes
+1k env steps (and all three draw action noise from torch's one global generator, so their
+rollouts are not the same samples: success rates differ by chance). Phase seconds are the
+``time/<phase>_s`` values PFGRPO logs. Writes
 ``benchmarks/online_overhead.md``::
 
     python benchmarks/bench_online_overhead.py

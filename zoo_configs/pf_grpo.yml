@@ -51,7 +51,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   n_epochs: 4
   batch_size: 256
   temperature: 1.0       # PF-AWR's sampled success on door-open is 0.62: groups are mixed, GRPO has signal
-  pf_updates_per_iteration: 20
+  pf_updates_per_iteration: 20  # 0.56-0.77 s/iteration on CPU: +7.5-9% over a GRPO iteration (benchmarks/online_overhead.md)
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}
 
