@@ -65,9 +65,16 @@ def _read_csv(path):
         return list(csv.DictReader(file))
 
 
-def test_smoke_suite_runs_every_arm_writes_the_report_and_resumes(tmp_path, capsys):
-    out = tmp_path / "smoke"
+@pytest.fixture(scope="module")
+def smoke_out(tmp_path_factory):
+    """The smoke suite run once in local processes (shared by the tests that read its output)."""
+    out = tmp_path_factory.mktemp("bench") / "smoke"
     assert main(["benchmark", "--suite", "smoke", "--out", str(out), "--jobs", "1"]) == 0
+    return out
+
+
+def test_smoke_suite_runs_every_arm_and_writes_the_report(smoke_out):
+    out = smoke_out
     suite = load_suite("smoke")
     rows = _read_csv(out / "results.csv")
     assert sorted({row["arm"] for row in rows}) == sorted(suite.arms)
@@ -86,12 +93,38 @@ def test_smoke_suite_runs_every_arm_writes_the_report_and_resumes(tmp_path, caps
     heads = json.loads((run_dir(out, RunKey(suite.tasks[0], "progress_heads", 0)) / "result.json").read_text())
     assert set(heads["scores"]) == {"progress field", "direct scalar", "MLP readout"}
 
-    # a second invocation redoes nothing
-    stamps = {path: path.stat().st_mtime_ns for path in out.glob("runs/*/*/seed*/result.json")}
+
+def test_a_finished_suite_is_not_redone_and_a_view_reuses_its_runs(smoke_out, capsys):
+    stamps = {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
     capsys.readouterr()
-    assert main(["benchmark", "--suite", "smoke", "--out", str(out)]) == 0
+    assert main(["benchmark", "--suite", "smoke", "--out", str(smoke_out)]) == 0
     assert f"{len(stamps)} of {len(stamps)} runs already finished" in capsys.readouterr().out
-    assert stamps == {path: path.stat().st_mtime_ns for path in out.glob("runs/*/*/seed*/result.json")}
+    view = smoke_out / "views" / "offline.md"
+    assert (
+        main(
+            ["benchmark", "--suite", "smoke", "--out", str(smoke_out), "--arms", "bc", "pf_awr", "--report", str(view)]
+        )
+        == 0
+    )
+    assert "2 of 2 runs already finished" in capsys.readouterr().out
+    assert {row["arm"] for row in _read_csv(view.with_suffix(".csv"))} == {"bc", "pf_awr"}
+    assert list(view.parent.glob("offline_curves_*.png"))
+    assert stamps == {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
+
+
+def test_the_smoke_suite_on_ray_gives_the_local_results(smoke_out, tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "smoke-ray"
+    assert main(["benchmark", "--suite", "smoke", "--out", str(out), "--ray"]) == 0
+
+    def outcomes(folder):
+        return {(r["task"], r["arm"], r["seed"]): r["success"] for r in _read_csv(folder / "results.csv")}
+
+    assert outcomes(out) == outcomes(smoke_out)
+    key = RunKey(load_suite("smoke").tasks[0], "progress_heads", 0)
+    local_heads = json.loads((run_dir(smoke_out, key) / "result.json").read_text())["scores"]
+    ray_heads = json.loads((run_dir(out, key) / "result.json").read_text())["scores"]
+    assert ray_heads == local_heads
 
 
 def test_a_failed_run_is_reported_its_children_skipped_and_the_rest_finish(tmp_path, capsys):

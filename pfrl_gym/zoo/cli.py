@@ -10,6 +10,7 @@
     pfrl-zoo plot curves logs/pf_awr/pfrl_gym-PointReach-v0_1 logs/bc/pfrl_gym-PointReach-v0_1 -o curves.png
     pfrl-zoo plot value logs/pf_awr/pfrl_gym-PointReach-v0_1 --seeds 0 1 2 -o value.png
     pfrl-zoo pipeline --env pfrl_gym/MetaWorld-reach-v3
+    pfrl-zoo benchmark --suite mw-dev --jobs 2
 
 User errors (unknown env, algo or hyperparameter, a pretrained model for other spaces, ...)
 print one line, ``pfrl-zoo: error: ...``, and exit with status 2.
@@ -25,6 +26,8 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from rl_zoo3.utils import StoreDict
+
+from pfrl_gym.zoo.benchmark.command import add_benchmark_parser
 
 if TYPE_CHECKING:
     from pfrl_gym.zoo.runs import TrainOptions
@@ -220,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="pfrl-zoo", description="Progress Field RL in the style of rl-baselines3-zoo."
     )
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_train_parser, _collect_parser, _enjoy_parser, _plot_parser, _pipeline_parser):
+    for add in (_train_parser, _collect_parser, _enjoy_parser, _plot_parser, _pipeline_parser, add_benchmark_parser):
         add(subparsers)
     return parser
 

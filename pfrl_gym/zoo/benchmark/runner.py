@@ -74,11 +74,11 @@ def run_suite(
     """Run (or resume) ``suite`` into ``out_dir`` through ``executor`` and write its report.
 
     :param command: the command line, for the report's provenance.
-    :param threads: torch threads per run.
+    :param threads: torch threads per run (and the CPUs each run asks a Ray cluster for).
     :param report: where the markdown report goes (default ``<out_dir>/results.md``; see
         :func:`~pfrl_gym.zoo.benchmark.report.write_report`).
     """
-    out = Path(out_dir)
+    out = Path(out_dir).resolve()  # workers (Ray's included) do not share the driver's working directory
     out.mkdir(parents=True, exist_ok=True)
     started = time.time()
     collect_suite_demos(suite, out, verbose)
@@ -92,6 +92,7 @@ def run_suite(
     if verbose and outcome.reused:
         print(f"{outcome.reused} of {len(keys)} runs already finished in {out}: kept", flush=True)
     waiting = [key for key in keys if key not in outcome.records]
+    resources = RunResources(cpus=float(threads))
     running: dict[concurrent.futures.Future, RunKey] = {}
 
     def submit_ready() -> None:
@@ -102,7 +103,7 @@ def run_suite(
                 outcome.skipped[key] = f"its parent {parent.arm} did not finish"
             elif parent is None or parent in outcome.records:
                 waiting.remove(key)
-                future = executor.submit(execute_run, suite, key, str(out), threads, 0, resources=RunResources())
+                future = executor.submit(execute_run, suite, key, str(out), threads, 0, resources=resources)
                 running[future] = key
 
     submit_ready()
