@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -12,10 +11,11 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
-from stable_baselines3.common.utils import configure_logger, update_learning_rate
+from stable_baselines3.common.utils import update_learning_rate
 
 from pfrl_gym.algos.common import as_policy_trajectory, load_trajectories, progress_diagnostics
 from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, ObservationBatch, make_group_vec_env
+from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.pf_awr.pf_awr import PFAWR
 from pfrl_gym.algos.pf_awr.recording import StepRecorder, find_step_recorder
 from pfrl_gym.algos.policies import ChunkedPolicy
@@ -32,7 +32,7 @@ rollouts (step-level, raw observations, ``info`` with ``seed``, ``env_id``, ``it
 episodes are added with source ``"intervention"`` (e.g. :class:`~pfrl_gym.algos.pf_awr.ExpertTakeover`)."""
 
 
-class PFAWROnline(PFAWR):
+class PFAWROnline(PFAWR, IterationLearner):
     """Online PF-AWR: iterations of collect rollouts, score every chunk with ``A_prog``, retrain (eq. offline_awbc).
 
     The paper's recipe where interaction is costly (real robots): each iteration
@@ -337,16 +337,9 @@ class PFAWROnline(PFAWR):
         progress_bar: bool = False,
     ) -> PFAWROnline:
         """Iterate (collect, then ``K`` PF + weighted imitation steps) until ``total_timesteps`` env steps."""
-        self.start_time = time.time_ns()
-        if reset_num_timesteps:
-            self.num_timesteps, self.iteration = 0, 0
-        else:
-            total_timesteps += self.num_timesteps
-        self._total_timesteps = total_timesteps
-        self._num_timesteps_at_start = self.num_timesteps
-        if not self._custom_logger:
-            self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps)
-        callback = self._init_callback(callback, progress_bar)
+        total_timesteps, callback = self._start_iterations(
+            total_timesteps, callback, tb_log_name, reset_num_timesteps, progress_bar
+        )
         callback.on_training_start(locals(), globals())
         while self.num_timesteps < total_timesteps:
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
@@ -360,20 +353,11 @@ class PFAWROnline(PFAWR):
             if not callback.on_step():
                 break
             if log_interval and self.iteration % log_interval == 0:
-                self._log(metrics)
+                metrics["train/n_updates"] = self._n_updates
+                metrics["train/learning_rate"] = self.lr_schedule(self._current_progress_remaining)
+                self._log_iteration(metrics)
         callback.on_training_end()
         return self
-
-    def _log(self, metrics: dict[str, float]) -> None:
-        elapsed = max((time.time_ns() - self.start_time) / 1e9, 1e-9)
-        for key, value in metrics.items():
-            self.logger.record(key, value)
-        self.logger.record("train/n_updates", self._n_updates)
-        self.logger.record("train/learning_rate", self.lr_schedule(self._current_progress_remaining))
-        self.logger.record("time/iterations", self.iteration)
-        self.logger.record("time/fps", int((self.num_timesteps - self._num_timesteps_at_start) / elapsed))
-        self.logger.record("time/total_timesteps", self.num_timesteps)
-        self.logger.dump(step=self.num_timesteps)
 
     # -------------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:

@@ -11,10 +11,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
-from stable_baselines3.common.utils import configure_logger, update_learning_rate
+from stable_baselines3.common.utils import update_learning_rate
 
 from pfrl_gym.algos.common import (
     RawFeatures,
@@ -24,6 +23,7 @@ from pfrl_gym.algos.common import (
     progress_diagnostics,
 )
 from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
+from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField, advantages_from_values
@@ -43,7 +43,7 @@ def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
     return np.where(std > 0, advantages, 0.0).astype(np.float32)
 
 
-class PFGRPO(BaseAlgorithm):
+class PFGRPO(IterationLearner):
     """Progress-Field GRPO (PF-RL's online stage in simulation).
 
     Each iteration runs one full episode in every env of ``n_groups`` groups of
@@ -373,16 +373,9 @@ class PFGRPO(BaseAlgorithm):
         progress_bar: bool = False,
     ) -> PFGRPO:
         """Iterate until ``total_timesteps`` env steps (counted across calls unless reset)."""
-        self.start_time = time.time_ns()
-        if reset_num_timesteps:
-            self.num_timesteps, self.iteration = 0, 0
-        else:
-            total_timesteps += self.num_timesteps
-        self._total_timesteps = total_timesteps
-        self._num_timesteps_at_start = self.num_timesteps
-        if not self._custom_logger:
-            self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps)
-        callback = self._init_callback(callback, progress_bar)
+        total_timesteps, callback = self._start_iterations(
+            total_timesteps, callback, tb_log_name, reset_num_timesteps, progress_bar
+        )
         if self.kl_coef > 0 and self.reference_policy is None:
             self.reference_policy = copy.deepcopy(self.policy).requires_grad_(False)
         callback.on_training_start(locals(), globals())
@@ -398,18 +391,9 @@ class PFGRPO(BaseAlgorithm):
             if not callback.on_step():
                 break
             if log_interval and self.iteration % log_interval == 0:
-                self._log(metrics)
+                self._log_iteration(metrics)
         callback.on_training_end()
         return self
-
-    def _log(self, metrics: dict[str, float]) -> None:
-        elapsed = max((time.time_ns() - self.start_time) / 1e9, 1e-9)
-        for key, value in metrics.items():
-            self.logger.record(key, value)
-        self.logger.record("time/iterations", self.iteration)
-        self.logger.record("time/fps", int((self.num_timesteps - self._num_timesteps_at_start) / elapsed))
-        self.logger.record("time/total_timesteps", self.num_timesteps)
-        self.logger.dump(step=self.num_timesteps)
 
     # -------------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:

@@ -1,0 +1,52 @@
+"""What the iteration-based algorithms (PF-GRPO, online PF-AWR) share: the start of ``learn`` and the log line.
+
+Both learn in iterations of whole episodes (collect, then update), count env steps as
+timesteps, call callbacks once per iteration, and log once per iteration.
+"""
+
+from __future__ import annotations
+
+import time
+
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.utils import configure_logger
+
+__all__ = ["IterationLearner"]
+
+
+class IterationLearner(BaseAlgorithm):
+    """An SB3 algorithm whose ``learn`` loop runs whole iterations (``self.iteration`` counts them)."""
+
+    iteration: int
+
+    def _start_iterations(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback,
+        tb_log_name: str,
+        reset_num_timesteps: bool,
+        progress_bar: bool,
+    ) -> tuple[int, BaseCallback]:
+        """Reset or continue the counters, set up the logger and callbacks; the absolute step target."""
+        self.start_time = time.time_ns()
+        if reset_num_timesteps:
+            self.num_timesteps, self.iteration = 0, 0
+        else:
+            total_timesteps += self.num_timesteps
+        self._total_timesteps = total_timesteps
+        self._num_timesteps_at_start = self.num_timesteps
+        if not self._custom_logger:
+            self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps)
+        return total_timesteps, self._init_callback(callback, progress_bar)
+
+    def _log_iteration(self, metrics: dict[str, float]) -> None:
+        """Record ``metrics`` and the time/* counters, and dump at the current env step."""
+        elapsed = max((time.time_ns() - self.start_time) / 1e9, 1e-9)
+        for key, value in metrics.items():
+            self.logger.record(key, value)
+        self.logger.record("time/iterations", self.iteration)
+        self.logger.record("time/fps", int((self.num_timesteps - self._num_timesteps_at_start) / elapsed))
+        self.logger.record("time/total_timesteps", self.num_timesteps)
+        self.logger.dump(step=self.num_timesteps)
