@@ -47,7 +47,7 @@ aloha:
   seeds: [0, 1, 2]
   demos: 10
   demo_noise: 0.3
-  offline_steps: 1500
-  online_steps: 38400      # three iterations of 32 full 400-step episodes
+  offline_steps: 1000
+  online_steps: 25600      # two iterations of 32 full 400-step episodes
   eval_episodes: 50
-  curve_points: 3
+  curve_points: 2
