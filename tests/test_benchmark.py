@@ -91,7 +91,15 @@ def test_smoke_suite_runs_every_arm_and_writes_the_report(smoke_out):
     assert online["curve"]["steps"][0] == 0 and online["curve"]["success"][0] == parent["success"]
     assert online["steps"] >= suite.online_steps
     heads = json.loads((run_dir(out, RunKey(suite.tasks[0], "progress_heads", 0)) / "result.json").read_text())
-    assert set(heads["scores"]) == {"progress field", "direct scalar", "MLP readout"}
+    assert set(heads["scores"]) == {
+        "progress field",
+        "direct scalar",
+        "MLP readout",
+        "w/o td",
+        "w/o step",
+        "w/o con",
+        "TD only",
+    }
 
 
 def test_a_finished_suite_is_not_redone_and_a_view_reuses_its_runs(smoke_out, capsys):

@@ -18,6 +18,7 @@ smoke:
   eval_episodes: 5
   curve_points: 1
   heldout_episodes: 2
+  ablations: true          # the paper's loss ablations in progress_heads too (cheap here)
   hyperparams:
     ppo_dense: {n_envs: 2, n_steps: 400, batch_size: 200}
 

@@ -35,7 +35,8 @@ if TYPE_CHECKING:
 __all__ = ["build_parser", "main"]
 
 TRACEBACK_VARIABLE = "PFRL_ZOO_TRACEBACK"
-_ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "pf_awr_online", "ppo", "sac")  # checked against the registry by a test
+# the --algo choices, without importing the registry; a test checks them against it
+_ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "pf_awr_online", "ppo", "sac")
 
 
 def _add_env_kwargs(parser: argparse.ArgumentParser) -> None:

@@ -31,6 +31,9 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--budget", type=int, default=None, help="env steps of the online arms (default: suite's)")
     parser.add_argument("--arms", nargs="+", default=None, help="only these arms (and the arms they start from)")
     parser.add_argument("--tasks", nargs="+", default=None, help="only these env ids (default: the suite's)")
+    parser.add_argument(
+        "--ablations", action="store_true", help="progress_heads also trains the paper's loss ablations (w/o td, ...)"
+    )
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (local processes)")
     parser.add_argument("--out", default=None, help="output folder (default: benchmarks/<suite>)")
     parser.add_argument(
@@ -58,6 +61,8 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         suite = replace(suite, arms=tuple(args.arms))
     if args.tasks:
         suite = replace(suite, tasks=tuple(args.tasks))
+    if args.ablations:
+        suite = replace(suite, ablations=True)
     out = Path(args.out) if args.out else Path("benchmarks") / suite.name
     command = "pfrl-zoo " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
