@@ -26,7 +26,7 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run (or resume) a benchmark suite of zoo_configs/benchmarks.yml or a YAML file; "
         "writes benchmarks/<suite>/results.md, results.csv and PNG curves.",
     )
-    parser.add_argument("--suite", required=True, help="a suite name (smoke, mw-dev, aloha, ...) or a YAML path")
+    parser.add_argument("--suite", default=None, help="a suite name (smoke, mw-dev, aloha, ...) or a YAML path")
     parser.add_argument("--seeds", type=int, default=None, help="run seeds 0..K-1 (default: the suite's)")
     parser.add_argument("--budget", type=int, default=None, help="env steps of the online arms (default: suite's)")
     parser.add_argument("--arms", nargs="+", default=None, help="only these arms (and the arms they start from)")
@@ -56,6 +56,8 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     if args.list:
         print("\n".join(list_suites()))
         return 0
+    if args.suite is None:
+        parser.error("benchmark needs --suite NAME (see --list) or --suite PATH.yml")
     suite = load_suite(args.suite).with_overrides(seeds=args.seeds, budget=args.budget)
     if args.arms:
         suite = replace(suite, arms=tuple(args.arms))
