@@ -130,6 +130,22 @@ def _value_curves(out: Path, path: Path, task: str, records: Mapping[Any, Mappin
     return path
 
 
+def _span(out: Path, records: Mapping[Any, Mapping[str, Any]]) -> str:
+    """``; made between 01:37 and 03:50 UTC (133 min)``: from the first run's start to the last one's end."""
+    from pfrl_gym.zoo.benchmark.runs import RESULT_FILE, RunKey, run_dir
+
+    ends, starts = [], []
+    for record in records.values():
+        path = run_dir(out, RunKey(record["task"], record["arm"], record["seed"])) / RESULT_FILE
+        if path.is_file():
+            ends.append(path.stat().st_mtime)
+            starts.append(ends[-1] - record["wall_seconds"])
+    if not ends:
+        return ""
+    first, last = (time.strftime("%Y-%m-%d %H:%M", time.gmtime(t)) for t in (min(starts), max(ends)))
+    return f"; made between {first} and {last} UTC ({(max(ends) - min(starts)) / 60:.0f} min of wall time)"
+
+
 def _success_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
     arms = [arm for arm in suite.arms if ARMS[arm].stage != "progress"]
     lines = ["| task | " + " | ".join(ARMS[arm].label for arm in arms) + " |", "|---|" + "---:|" * len(arms)]
@@ -249,13 +265,14 @@ def write_report(
     problems = [f"- FAILED {key}: {message}" for key, message in sorted(failed.items())]
     problems += [f"- skipped {key}: {reason}" for key, reason in sorted(skipped.items())]
     run_minutes = sum(r["wall_seconds"] for r in records.values()) / 60
+    span = _span(out, records)
     commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
     body = [
         f"# Benchmark suite `{suite.name}`",
         "",
         provenance(command),
         f"- wall time of this invocation: {(time.time() - started) / 60:.1f} min; "
-        f"all runs together: {run_minutes:.1f} run-minutes",
+        f"all runs together: {run_minutes:.1f} run-minutes{span}",
         f"- code of the runs (commit of each run's pfrl_gym, in results.csv): {', '.join(commits) or '–'}",
         "",
         suite.description.strip(),
