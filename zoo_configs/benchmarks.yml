@@ -47,7 +47,9 @@ aloha:
     - pfrl_gym/AlohaInsertion-v0
   seeds: [0, 1, 2]
   demos: 10
-  demo_noise: 0.3
+  demo_noise:              # measured on 10 episodes from seed 1000: transfer 0.8 at 0.3; insertion 0.9 at
+    pfrl_gym/AlohaTransferCube-v0: 0.3   # 0.12, 0.4 at 0.13, 0.5 at 0.14, 0.1 at 0.15, 0 from 0.2
+    pfrl_gym/AlohaInsertion-v0: 0.14
   offline_steps: 1000
   online_steps: 25600      # two iterations of 32 full 400-step episodes
   eval_episodes: 50

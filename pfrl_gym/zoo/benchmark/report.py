@@ -146,6 +146,23 @@ def _span(out: Path, records: Mapping[Any, Mapping[str, Any]]) -> str:
     return f"; made between {first} and {last} UTC ({(max(ends) - min(starts)) / 60:.0f} min of wall time)"
 
 
+def _demo_table(suite: Suite, out: Path) -> list[str]:
+    from pfrl_gym.data.demos import dataset_summary
+    from pfrl_gym.zoo.benchmark.runs import demos_dir
+
+    lines = ["| task | action noise | episodes | expert success | steps |", "|---|---:|---:|---:|---:|"]
+    for task in suite.tasks:
+        path = demos_dir(out, task)
+        if not path.exists():
+            continue
+        summary = dataset_summary(path)
+        lines.append(
+            f"| {task} | {suite.noise_for(task):g} | {summary['episodes']} | {summary['success_rate']:.2f} | "
+            f"{summary['steps']} |"
+        )
+    return lines
+
+
 def _success_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
     arms = [arm for arm in suite.arms if ARMS[arm].stage != "progress"]
     lines = ["| task | " + " | ".join(ARMS[arm].label for arm in arms) + " |", "|---|" + "---:|" * len(arms)]
@@ -277,7 +294,10 @@ def write_report(
         "",
         suite.description.strip(),
         "",
-        f"Protocol: {suite.demos} scripted-expert demonstrations per task at action noise {suite.demo_noise:g}; "
+        f"Protocol: {suite.demos} scripted-expert demonstrations per task at action noise "
+        + ", ".join(sorted({f"{suite.noise_for(task):g}" for task in suite.tasks}))
+        + (" (per task, see the table of demonstrations)" if isinstance(suite.demo_noise, Mapping) else "")
+        + "; "
         f"offline arms {suite.offline_steps} gradient steps, online arms and PPO {suite.online_steps} env steps; "
         f"seeds {list(suite.seeds)}; evaluation "
         + ("each Meta-World task variation once" if suite.eval_episodes is None else f"{suite.eval_episodes} episodes")
@@ -291,6 +311,10 @@ def write_report(
         *(_summary(suite, records) or ["(no comparison has both arms yet)"]),
         "",
         f"Verdict rule: a difference counts when it exceeds both {MIN_EFFECT} and the seeds' combined std.",
+        "",
+        "## Demonstrations (shared by every arm and seed)",
+        "",
+        *_demo_table(suite, out),
         "",
         "## Final success rate (mean ± std over seeds)",
         "",

@@ -47,14 +47,14 @@ def collect_suite_demos(suite: Suite, out_dir: Path, verbose: int = 1) -> None:
         path = demos_dir(out_dir, task)
         if path.exists():
             summary = dataset_summary(path)
-            if summary["episodes"] == suite.demos and summary["noise"] == suite.demo_noise:
+            if summary["episodes"] == suite.demos and summary["noise"] == suite.noise_for(task):
                 continue
         if verbose:
-            print(f"collecting {suite.demos} expert demos of {task} (noise {suite.demo_noise:g})", flush=True)
+            print(f"collecting {suite.demos} expert demos of {task} (noise {suite.noise_for(task):g})", flush=True)
         collect_demos(
             task,
             suite.demos,
-            noise=suite.demo_noise,
+            noise=suite.noise_for(task),
             seed=1000,
             path=path.resolve(),
             env_kwargs=dict(suite.env_kwargs),

@@ -93,7 +93,8 @@ class Suite:
     :param seeds: training seeds of every (task, arm).
     :param arms: arms to run (keys of :data:`ARMS`; parents are added).
     :param demos: scripted-expert episodes per task.
-    :param demo_noise: their action-noise std (failures are wanted).
+    :param demo_noise: their action-noise std (failures are wanted), or ``{task: std}`` where the
+        experts' tolerance differs (ALOHA insertion fails every time at 0.2, transfer-cube rarely at 0.3).
     :param offline_steps: gradient steps of the offline arms.
     :param online_steps: env steps of the online arms and ``ppo_dense``.
     :param eval_episodes: evaluation episodes (``None``: each Meta-World variation once, 20 otherwise).
@@ -110,7 +111,7 @@ class Suite:
     seeds: tuple[int, ...] = (0, 1, 2)
     arms: tuple[str, ...] = tuple(ARMS)
     demos: int = 10
-    demo_noise: float = 0.3
+    demo_noise: float | Mapping[str, float] = 0.3
     offline_steps: int = 3000
     online_steps: int = 100_000
     eval_episodes: int | None = None
@@ -138,6 +139,8 @@ class Suite:
         object.__setattr__(self, "arms", tuple(a for a in ARMS if a in arms))
         object.__setattr__(self, "tasks", tuple(self.tasks))
         object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
+        for task in self.tasks:
+            self.noise_for(task)  # a per-task mapping must cover every task
         bad_overrides = [arm for arm in self.hyperparams if arm not in ARMS]
         if bad_overrides:
             raise ZooError(f"suite {self.name!r}: hyperparams for unknown arm(s) {bad_overrides}")
@@ -155,6 +158,14 @@ class Suite:
         data = {**asdict(self), **changes}
         return Suite(**data)
 
+    def noise_for(self, task: str) -> float:
+        """The demonstrations' action noise of ``task``."""
+        if isinstance(self.demo_noise, Mapping):
+            if task not in self.demo_noise:
+                raise ZooError(f"suite {self.name!r}: demo_noise has no entry for {task}; add one")
+            return float(self.demo_noise[task])
+        return float(self.demo_noise)
+
     def arm_hyperparams(self, arm: str) -> dict[str, Any]:
         return dict(self.hyperparams.get(arm, {}))
 
@@ -163,7 +174,7 @@ class Suite:
         relevant = {
             "task": task,
             "arm": arm,
-            "demos": [self.demos, self.demo_noise],
+            "demos": [self.demos, self.noise_for(task)],
             "steps": self.offline_steps if ARMS[arm].stage == "offline" else self.online_steps,
             "offline_steps": self.offline_steps,
             "eval": [self.eval_episodes, self.curve_points],
