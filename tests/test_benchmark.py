@@ -34,6 +34,11 @@ def test_bad_suites_are_refused_with_the_fix(tmp_path):
         Suite(name="s", tasks=("pfrl_gym/PointReach-v0",), arms=("dreamer",))
     with pytest.raises(ZooError, match="unknown suite"):
         load_suite("no-such-suite")
+    with pytest.raises(ZooError, match="demo_noise has no entry for pfrl_gym/PointReach-v0"):
+        Suite(name="s", tasks=("pfrl_gym/PointReach-v0",), demo_noise={"pfrl_gym/MetaWorld-reach-v3": 0.1})
+    assert load_suite("aloha").noise_for("pfrl_gym/AlohaInsertion-v0") < load_suite("aloha").noise_for(
+        "pfrl_gym/AlohaTransferCube-v0"
+    )
     path = tmp_path / "mine.yml"
     path.write_text("tasks: [pfrl_gym/PointReach-v0]\nsedes: [0]\n")
     with pytest.raises(ZooError, match="unknown key.*sedes"):
