@@ -162,6 +162,14 @@ def test_minari_root_and_dataset_id(tmp_path, monkeypatch):
     assert "pfrl_gym_test/reach/expert-v0" in minari.list_local_datasets()
 
 
+def test_a_relative_path_is_written_where_it_says(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    directory = collect_demos("pfrl_gym/PointReach-v0", 2, path="runs/demos")
+    assert directory == tmp_path / "runs" / "demos"
+    assert (tmp_path / "runs" / "demos" / "data").is_dir()
+    assert dataset_summary("runs/demos")["episodes"] == 2
+
+
 def test_missing_dataset_raises_file_not_found(tmp_path, monkeypatch):
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "root"))
     with pytest.raises(FileNotFoundError, match=r"nowhere.*collect"):

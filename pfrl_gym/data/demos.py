@@ -269,7 +269,8 @@ def collect_demos(
             f"dataset id {dataset_id!r} is not a valid Minari id; use the form "
             "'namespace/name-v0' (letters, digits, '-', '_' and '/')."
         )
-    directory = Path(path) if path is not None else get_dataset_path(dataset_id)
+    # absolute: Minari joins a relative path onto its datasets root a second time
+    directory = Path(path).resolve() if path is not None else get_dataset_path(dataset_id)
     _check_writable(directory, overwrite)
 
     make_kwargs = dict(env_kwargs or {})
