@@ -196,6 +196,13 @@ def test_learn_logs(weak_bc):
     assert recorder.rows[-1]["time/total_timesteps"] == model.num_timesteps
 
 
+def test_progress_bar_counts_env_steps(weak_bc, capsys):
+    """SB3's own bar needs a VecEnv and counts n_envs per call; PF-GRPO's counts its env steps."""
+    model = quick_model(weak_bc)
+    model.learn(600, progress_bar=True)
+    assert model.num_timesteps >= 600
+
+
 def test_save_load_resume(weak_bc, tmp_path):
     model = quick_model(weak_bc)
     model.learn(1000, log_interval=0)

@@ -13,6 +13,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import configure_logger
 
+from pfrl_gym.algos.progress_bar import TimestepProgressBar
+
 __all__ = ["IterationLearner"]
 
 
@@ -39,7 +41,10 @@ class IterationLearner(BaseAlgorithm):
         self._num_timesteps_at_start = self.num_timesteps
         if not self._custom_logger:
             self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps)
-        return total_timesteps, self._init_callback(callback, progress_bar)
+        if progress_bar:  # SB3's bar counts n_envs per callback call; these call once per iteration
+            given = callback if isinstance(callback, list) else [callback]
+            callback = [c for c in given if c is not None] + [TimestepProgressBar(total_timesteps)]
+        return total_timesteps, self._init_callback(callback, progress_bar=False)
 
     def _log_iteration(self, metrics: dict[str, float]) -> None:
         """Record ``metrics`` and the time/* counters, and dump at the current env step."""

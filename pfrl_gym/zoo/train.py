@@ -24,6 +24,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.utils import set_random_seed
 
+from pfrl_gym.algos.progress_bar import TimestepProgressBar
 from pfrl_gym.data.demos import collect_demos, dataset_summary
 from pfrl_gym.zoo.algos import AlgoSpec, get_algo
 from pfrl_gym.zoo.checkpoints import CheckpointCallback, latest_checkpoint, make_run_logger, restore_logs
@@ -31,7 +32,6 @@ from pfrl_gym.zoo.config import RunConfig, model_kwargs, resolve_config
 from pfrl_gym.zoo.envs import EnvSetup, check_env_id, evaluation_seeds, make_training_env
 from pfrl_gym.zoo.errors import ZooError
 from pfrl_gym.zoo.evaluation import EvalResult, SuccessEvalCallback, load_evaluations
-from pfrl_gym.zoo.progress_bar import TimestepProgressBar
 from pfrl_gym.zoo.runs import Run, TrainOptions, new_run
 
 __all__ = ["TrainResult", "env_setup", "resume", "train"]

@@ -1,4 +1,4 @@
-"""``-P/--progress``: a progress bar counted on ``model.num_timesteps``.
+"""A progress bar counted on ``model.num_timesteps`` (``learn(progress_bar=True)`` and ``pfrl-zoo -P``).
 
 SB3's own bar advances by ``n_envs`` per callback call, which is right for PPO and SAC
 but not for PF-GRPO (one call per iteration of thousands of env steps, no VecEnv) nor for
