@@ -40,7 +40,7 @@ mw-dev:
 
 aloha:
   description: >
-    The bimanual ALOHA tasks (two 6-dof arms with grippers, 14-d actions, 400-step episodes):
+    The bimanual ALOHA tasks (two 6-dof arms with grippers, 14-d actions, 300-step episodes):
     transfer the cube from one arm to the other; insert the peg into the socket.
   tasks:
     - pfrl_gym/AlohaTransferCube-v0
@@ -51,6 +51,6 @@ aloha:
     pfrl_gym/AlohaTransferCube-v0: 0.3   # 0.12, 0.4 at 0.13, 0.5 at 0.14, 0.1 at 0.15, 0 from 0.2
     pfrl_gym/AlohaInsertion-v0: 0.14
   offline_steps: 1000
-  online_steps: 25600      # two iterations of 32 full 400-step episodes
+  online_steps: 25600      # three iterations of 32 episodes (9600 env steps when all reach the 300-step horizon)
   eval_episodes: 50
   curve_points: 2
