@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
 from _report import write_report
 
 from pfrl_gym.algos.common import as_policy_trajectory
@@ -43,7 +42,8 @@ def main() -> None:
             weights = np.minimum(np.exp(advantage / model.beta), model.weight_max)
             rows.append(
                 f"| {task_dir.name.replace('pfrl_gym-', '')} | {record['seed']} | {record['success']:.2f} | "
-                f"{advantage.mean():+.2f} | {advantage.std():.2f} | {advantage.min():.1f} | {np.mean(weights < 0.1):.3f} | "
+                f"{advantage.mean():+.2f} | {advantage.std():.2f} | {advantage.min():.1f} | "
+                f"{np.mean(weights < 0.1):.3f} | "
                 f"{np.mean(weights >= model.weight_max):.3f} | {weights.mean():.2f} |"
             )
     body = f"""
