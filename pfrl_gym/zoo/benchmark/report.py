@@ -44,6 +44,7 @@ CSV_COLUMNS = (
     "commit",
 )
 MIN_EFFECT = 0.05
+OFFLINE_COLORS = {"bc": "gray", "pf_awr": "black"}  # the online arms take the colour cycle
 
 
 def verdict(a: np.ndarray, b: np.ndarray) -> str:
@@ -90,7 +91,9 @@ def _learning_curves(suite: Suite, path: Path, task: str, records: Mapping[Any, 
         if not runs:
             continue
         if ARMS[arm].stage == "offline":
-            axes.axhline(np.mean([r["success"] for r in runs]), linestyle=":", linewidth=1, label=ARMS[arm].label)
+            level = np.mean([r["success"] for r in runs])
+            color = OFFLINE_COLORS.get(arm, "gray")
+            axes.axhline(level, linestyle=":", linewidth=1.2, color=color, label=ARMS[arm].label)
             drawn += 1
             continue
         steps = np.asarray(runs[0]["curve"]["steps"], dtype=float)
