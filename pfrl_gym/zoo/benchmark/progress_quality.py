@@ -51,16 +51,11 @@ FAILURE_ROLLOUTS = 10
 FAILURE_SEED = 7000
 
 
-def _failed_rollouts(parent: dict[str, Any], n: int) -> list[Trajectory]:
-    """Sampled episodes of the parent's final policy that failed (decision-level, policy layout)."""
-    from pfrl_gym.zoo.enjoy import load_run_model
+def _failed_rollouts(model: Any, env: Any, n: int) -> list[Trajectory]:
+    """Sampled episodes of ``model`` in ``env`` that failed (decision-level, policy layout)."""
     from pfrl_gym.zoo.plot import rollout_episode
-    from pfrl_gym.zoo.runs import Run
 
-    model, setup = load_run_model(Run.load(parent["run_path"]))
-    env = setup.make()
     episodes = [rollout_episode(model, env, FAILURE_SEED + i, deterministic=False) for i in range(n)]
-    env.close()
     return [episode for episode in episodes if not episode.success]
 
 
@@ -81,14 +76,18 @@ def progress_quality_run(
     suite: Suite, key: Any, folder: Path, parent: dict[str, Any] | None, demos: Path
 ) -> dict[str, Any]:
     """Train every head on the demos and score it (see the module docstring); the record's body."""
-    from pfrl_gym.zoo.envs import EnvSetup
+    from pfrl_gym.zoo.enjoy import load_run_model
+    from pfrl_gym.zoo.runs import Run
 
     if parent is None:
         raise ZooError("progress_heads needs the bc run of the same seed (its failures are scored)")
-    from pfrl_gym.zoo.runs import Run
-
-    chunk_size = Run.load(parent["run_path"]).config.chunk_size  # the policy's (the failures are its chunks)
-    space = EnvSetup(key.task, dict(suite.env_kwargs), chunk_size).make().observation_space
+    run = Run.load(parent["run_path"])
+    chunk_size = run.config.chunk_size  # the policy's (the failures are its chunks)
+    model, setup = load_run_model(run)
+    env = setup.make()
+    space = env.observation_space
+    failures = _failed_rollouts(model, env, FAILURE_ROLLOUTS)
+    env.close()
     encoder = RawFeatures(space)
     train = [as_policy_trajectory(t, space) for t in load_demos(demos)]
     heldout_path = collect_demos(
@@ -100,7 +99,6 @@ def progress_quality_run(
         env_kwargs=dict(suite.env_kwargs),
     )
     heldout = [as_policy_trajectory(t, space) for t in load_demos(heldout_path) if t.success]
-    failures = _failed_rollouts(parent, FAILURE_ROLLOUTS)
     heads = dict(HEADS, **(ABLATION_HEADS if suite.ablations else {}))
     scores: dict[str, dict[str, float]] = {}
     for name, head_kwargs in heads.items():
@@ -124,13 +122,12 @@ def progress_quality_run(
             # V_t against the reward of the chunk that starts at t (the last row has no chunk)
             "reward_corr_failures": _mean([_reward_correlation(t, v) for t, v in scored]),
         }
-    best = scores["progress field"]["voc_heldout"]
     return {
         "run_path": str(folder.resolve()),
         "success": float("nan"),
         "scores": scores,
         "heldout_episodes": len(heldout),
         "failures_scored": len(failures),
-        "voc_heldout": best,
+        "voc_heldout": scores["progress field"]["voc_heldout"],  # the results.csv column
         "parent_success": parent["success"],
     }
