@@ -52,3 +52,7 @@ pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
 pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
 pfrl_gym/MetaWorld-window-open-v3: *metaworld
 pfrl_gym/MetaWorld-window-close-v3: *metaworld
+
+pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: one instruction-conditioned policy on all ten tasks
+  <<: *metaworld
+  n_demos: 500           # 50 per task (consecutive seeds cycle through the tasks)

@@ -54,3 +54,22 @@ aloha:
   online_steps: 25600      # three iterations of 32 episodes (9600 env steps when all reach the 300-step horizon)
   eval_episodes: 50
   curve_points: 2
+
+mt10:
+  description: >
+    Meta-World MT10 trained as ONE multi-task policy: pfrl_gym/MetaWorld-MT10-v3 puts the ten MT10
+    tasks (50 variations each) behind one env, and the policy, the Progress Field (one goal prototype
+    per task) and PF-GRPO's groups all read which task it is from the instruction. Every arm trains
+    one policy per seed on all ten tasks; the evaluation runs each of the 500 (task, variation)
+    starts once, and the per-task table splits it by task.
+  tasks: [pfrl_gym/MetaWorld-MT10-v3]
+  seeds: [0, 1, 2]
+  arms: [bc, pf_awr, bc_grpo, bc_pf_grpo, pf_awr_pf_grpo, pf_awr_online, progress_heads]
+  # ppo_dense is left out: SB3's MlpPolicy sees the raw 39 numbers without the instruction, so it
+  # could not tell the tasks apart, and it would not be a reference for the other arms.
+  demos: 100               # for the whole env: seeds 1000..1099 cycle through the tasks, 10 per task
+  demo_noise: 0.3
+  offline_steps: 3000      # twice mw-dev's 1500 for ten times its data
+  online_steps: 80000      # two iterations of 10 groups (one per task) x 8 full 500-step episodes when all fail
+  curve_points: 1          # one evaluation of the 500 starts costs about as much env time as an iteration
+  heldout_episodes: 20     # two noise-free expert episodes per task

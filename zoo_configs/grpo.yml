@@ -64,3 +64,7 @@ pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
 pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
 pfrl_gym/MetaWorld-window-open-v3: *metaworld
 pfrl_gym/MetaWorld-window-close-v3: *metaworld
+
+pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration are one per task
+  <<: *metaworld
+  n_groups: 10

@@ -66,3 +66,7 @@ pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
 pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
 pfrl_gym/MetaWorld-window-open-v3: *metaworld
 pfrl_gym/MetaWorld-window-close-v3: *metaworld
+
+pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: an iteration's 10 episodes are one per task
+  <<: *metaworld
+  episodes_per_iteration: 10

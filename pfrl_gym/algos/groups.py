@@ -191,7 +191,6 @@ class GroupRolloutEnv:
         self._check_spaces()
         self.group_ids = np.repeat(np.arange(self.n_groups), self.group_size)
         self.horizons = np.array([self._horizon(j) for j in range(self.num_envs)])
-        self.task_names = [_task_name(env, self.env_ids[k]) for env, k in zip(self.envs, self.group_ids, strict=True)]
         self._seed_counts, self._seed_ranks = _seed_counters(self.env_ids)
         self.flat_dim = flat_observation_dim(self.observation_space)
         self.action_dim = int(np.prod(self.action_space.shape))
@@ -445,7 +444,7 @@ class GroupRolloutEnv:
             episode_return=float(self.returns[j]),
             group=group,
             env_index=j,
-            task=self.task_names[j],
+            task=_task_name(self.envs[j], self.env_ids[group]),  # read after the reset: multi-task envs switch
             instruction=_instruction(self.envs[j]),
             seed=int(self.group_seeds[group]),
         )

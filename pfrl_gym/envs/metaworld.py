@@ -46,6 +46,7 @@ __all__ = [
     "NUM_VARIATIONS",
     "MetaWorldEnv",
     "MetaWorldExpert",
+    "MULTITASK_BENCHMARKS",
     "benchmark_tasks",
     "metaworld_env_id",
     "register_metaworld_envs",
@@ -126,6 +127,10 @@ MT10_TASKS: tuple[str, ...] = (
     "window-open-v3",
     "window-close-v3",
 )
+
+# Multi-task envs: one env id per Meta-World multi-task benchmark, every task behind one env
+# (pfrl_gym.envs.metaworld_multitask), e.g. ``pfrl_gym/MetaWorld-MT10-v3``.
+MULTITASK_BENCHMARKS: dict[str, tuple[str, ...]] = {"MT10-v3": MT10_TASKS, "MT50-v3": METAWORLD_TASKS}
 
 # One short instruction per task. Similar tasks share their verbs and nouns ("pick up ... and
 # place it", "push the puck", "press the button", "past the wall") so that a language-conditioned
@@ -373,22 +378,32 @@ class MetaWorldExpert:
     """Meta-World's scripted policy for the env's task (``metaworld.policies``), as a ScriptedExpert.
 
     The policies are stateless: they read the hand, object and goal positions
-    from each observation, so ``reset`` has nothing to plan.
+    from each observation, so ``reset`` only picks the policy of the task the env
+    is running (a multi-task env switches tasks between episodes).
     """
 
     def __init__(self, env: gym.Env):
+        from pfrl_gym.envs.metaworld_multitask import MetaWorldMultiTaskEnv
+
         base = env.unwrapped
-        if not isinstance(base, MetaWorldEnv):
+        if not isinstance(base, (MetaWorldEnv, MetaWorldMultiTaskEnv)):
             raise ValueError(
                 f"MetaWorldExpert needs a pfrl_gym MetaWorldEnv (pfrl_gym/MetaWorld-* ids), got {base}"
             )
-        from metaworld.policies import ENV_POLICY_MAP
-
         warnings.filterwarnings("ignore", message=_POLICY_GAIN_WARNING, category=UserWarning)
-        self.policy = ENV_POLICY_MAP[base.task_name]()
+        self.env = base
+        self._policies: dict[str, Any] = {}
+        self.policy = self._policy(base.task_name)
+
+    def _policy(self, task_name: str) -> Any:
+        if task_name not in self._policies:
+            from metaworld.policies import ENV_POLICY_MAP
+
+            self._policies[task_name] = ENV_POLICY_MAP[task_name]()
+        return self._policies[task_name]
 
     def reset(self, observation: np.ndarray, info: dict) -> None:
-        pass
+        self.policy = self._policy(self.env.task_name)
 
     def act(self, observation: np.ndarray) -> np.ndarray:
         action = self.policy.get_action(np.asarray(observation, dtype=np.float64))
@@ -396,7 +411,8 @@ class MetaWorldExpert:
 
 
 def register_metaworld_envs() -> None:
-    """Register ``pfrl_gym/MetaWorld-<task>`` for the 50 tasks, and their expert.
+    """Register ``pfrl_gym/MetaWorld-<task>`` for the 50 tasks, ``pfrl_gym/MetaWorld-MT10-v3`` and
+    ``pfrl_gym/MetaWorld-MT50-v3`` (all their tasks behind one env), and the expert.
 
     Idempotent, and imports no Meta-World (the entry point is a string).
     """
@@ -408,5 +424,12 @@ def register_metaworld_envs() -> None:
             "pfrl_gym.envs.metaworld:MetaWorldEnv",
             max_episode_steps=METAWORLD_HORIZON,
             task_name=task_name,
+        )
+    for suffix, tasks in MULTITASK_BENCHMARKS.items():
+        _register(
+            METAWORLD_ID_PREFIX + suffix,
+            "pfrl_gym.envs.metaworld_multitask:MetaWorldMultiTaskEnv",
+            max_episode_steps=METAWORLD_HORIZON,
+            tasks=tasks,
         )
     register_expert(METAWORLD_ID_PREFIX + "*", MetaWorldExpert)

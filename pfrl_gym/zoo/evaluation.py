@@ -27,11 +27,12 @@ __all__ = [
     "SuccessEvalCallback",
     "evaluate",
     "load_evaluations",
+    "task_success_rates",
 ]
 
 EVALUATIONS_FILE = "evaluations.npz"
 """Evaluation history of a run (SB3 EvalCallback's names: timesteps, results, ep_lengths, successes;
-plus seconds, the wall time of each evaluation)."""
+plus seconds, the wall time of each evaluation, and for multi-task envs tasks, the task of each episode)."""
 EVALUATE_AT_END_ONLY = 10**15
 """An ``eval_freq`` never reached: :class:`SuccessEvalCallback` then evaluates once, when training ends."""
 
@@ -46,16 +47,23 @@ class EvalResult:
     :param successes: whether the episode succeeded.
     :param returns: summed env rewards.
     :param lengths: env steps (chunks count their executed steps).
+    :param tasks: the task of each episode (``env.unwrapped.task_name`` after its reset), ``None``
+        when the env has no task names.
     """
 
     seeds: np.ndarray
     successes: np.ndarray
     returns: np.ndarray
     lengths: np.ndarray
+    tasks: np.ndarray | None = None
 
     @property
     def success_rate(self) -> float:
         return float(self.successes.mean())
+
+    def task_success_rates(self) -> dict[str, float]:
+        """Success rate per task, in order of first appearance; empty unless the episodes span several tasks."""
+        return task_success_rates(self.tasks, self.successes)
 
     def summary(self) -> str:
         """``success 0.84 (42/50), return 12.3 +/- 2.0, length 121``."""
@@ -77,9 +85,10 @@ def evaluate(
     :param on_frame: called with ``env.render()`` after the reset and after every step
         (an env made with ``render_mode="rgb_array"``).
     """
-    successes, returns, lengths = [], [], []
+    successes, returns, lengths, tasks = [], [], [], []
     for seed in seeds:
         observation, _ = env.reset(seed=int(seed))
+        tasks.append(getattr(env.unwrapped, "task_name", None))
         if on_frame is not None:
             on_frame(env.render())
         success, episode_return, length, done = False, 0.0, 0, False
@@ -100,7 +109,22 @@ def evaluate(
         np.asarray(successes, dtype=bool),
         np.asarray(returns, dtype=np.float64),
         np.asarray(lengths, dtype=np.int64),
+        None if None in tasks else np.asarray(tasks, dtype=str),
     )
+
+
+def task_success_rates(tasks: np.ndarray | None, successes: np.ndarray) -> dict[str, float]:
+    """Success rate of each task among ``tasks`` (one entry per episode), in order of first appearance.
+
+    Empty when ``tasks`` is ``None`` or names a single task: the overall rate says it all then.
+    """
+    if tasks is None:
+        return {}
+    names = list(dict.fromkeys(np.asarray(tasks).tolist()))
+    if len(names) < 2:
+        return {}
+    successes = np.asarray(successes, dtype=bool)
+    return {name: float(successes[np.asarray(tasks) == name].mean()) for name in names}
 
 
 def load_evaluations(run_dir: Path, up_to: int | None = None) -> dict[str, np.ndarray]:
@@ -112,7 +136,7 @@ def load_evaluations(run_dir: Path, up_to: int | None = None) -> dict[str, np.nd
         history = {key: data[key] for key in data.files}
     if up_to is not None:
         keep = history["timesteps"] <= up_to
-        history = {key: value[keep] for key, value in history.items()}
+        history = {key: value if key == "tasks" else value[keep] for key, value in history.items()}
     return history
 
 
@@ -203,12 +227,17 @@ class SuccessEvalCallback(BaseCallback):
             ("successes", result.successes),
         ):
             self._history[key].append(value)
-        np.savez(self.run_dir / EVALUATIONS_FILE, **{key: np.asarray(v) for key, v in self._history.items()})
+        arrays = {key: np.asarray(v) for key, v in self._history.items()}
+        if result.tasks is not None:  # the same seeds every time, so one row of task names serves all
+            arrays["tasks"] = result.tasks
+        np.savez(self.run_dir / EVALUATIONS_FILE, **arrays)
         if (result.success_rate, float(result.returns.mean())) > best_before:
             self.model.save(self.run_dir / "best_model.zip")
         self.logger.record("eval/success_rate", result.success_rate)
         self.logger.record("eval/mean_reward", float(result.returns.mean()))
         self.logger.record("eval/mean_ep_length", float(result.lengths.mean()))
+        for task, rate in result.task_success_rates().items():
+            self.logger.record(f"eval/success_rate/{task}", rate)
         self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
         self.logger.dump(self.num_timesteps)
         if self.verbose:

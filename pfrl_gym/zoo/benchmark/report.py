@@ -175,6 +175,27 @@ def _success_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> li
     return lines
 
 
+def _task_success_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    """Final success per task of each multi-task env (one policy on all its tasks); empty if there is none."""
+    arms = [arm for arm in suite.arms if ARMS[arm].stage != "progress"]
+    lines: list[str] = []
+    for task in suite.tasks:
+        runs = [r for arm in arms for r in _by(records, task, arm) if r.get("task_success")]
+        names = list(dict.fromkeys(name for r in runs for name in r["task_success"]))
+        if not names:
+            continue
+        lines += [f"{task}: one policy per arm and seed on all {len(names)} tasks", ""]
+        lines += ["| task | " + " | ".join(ARMS[arm].label for arm in arms) + " |", "|---|" + "---:|" * len(arms)]
+        for name in names:
+            cells = [
+                _cell([r["task_success"][name] for r in _by(records, task, arm) if name in r.get("task_success", {})])
+                for arm in arms
+            ]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
 def _time_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
     arms = [arm for arm in suite.arms if ARMS[arm].stage != "progress"]
     lines = [
@@ -287,6 +308,7 @@ def write_report(
     run_minutes = sum(r["wall_seconds"] for r in records.values()) / 60
     span = _span(out, records)
     commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
+    per_task = _task_success_table(suite, records)
     body = [
         f"# Benchmark suite `{suite.name}`",
         "",
@@ -323,6 +345,7 @@ def write_report(
         "",
         *_success_table(suite, records),
         "",
+        *(["## Final success rate per task of a multi-task env (mean ± std over seeds)", "", *per_task] if per_task else []),
         "## Training time (seconds per run, evaluation excluded)",
         "",
         *_time_table(suite, records),

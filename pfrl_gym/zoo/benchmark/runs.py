@@ -29,7 +29,7 @@ from huggingface_sb3 import EnvironmentName
 
 from pfrl_gym.zoo.benchmark.suite import ARMS, Suite
 from pfrl_gym.zoo.errors import ZooError
-from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, load_evaluations
+from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, load_evaluations, task_success_rates
 from pfrl_gym.zoo.provenance import git_commit
 
 __all__ = ["RunKey", "RunRecord", "demos_dir", "execute_run", "read_record", "run_dir"]
@@ -157,6 +157,7 @@ def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: 
     if parent is not None:  # the online run starts from exactly the parent's final policy
         steps_curve, success_curve = [0, *steps_curve], [parent["success"], *success_curve]
     eval_seconds = float(np.sum(history["seconds"])) if "seconds" in history else float("nan")
+    task_success = task_success_rates(history.get("tasks"), history["successes"][-1])
     return {
         "run_path": str(result.run.path.resolve()),
         "success": success_curve[-1],
@@ -167,6 +168,7 @@ def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: 
         "eval_seconds": eval_seconds,
         "diagnostics": _diagnostics(result.run.path),
         "parent_success": parent["success"] if parent is not None else None,
+        "task_success": task_success,  # final success per task of a multi-task env (else empty)
     }
 
 
