@@ -69,7 +69,7 @@ mt10:
   # could not tell the tasks apart, and it would not be a reference for the other arms.
   demos: 100               # for the whole env: seeds 1000..1099 cycle through the tasks, 10 per task
   demo_noise: 0.3
-  offline_steps: 3000      # twice mw-dev's 1500 for ten times its data
-  online_steps: 80000      # two iterations of 10 groups (one per task) x 8 full 500-step episodes when all fail
+  offline_steps: 4000      # mw-dev has 1500 for a tenth of this data
+  online_steps: 120000     # three iterations of 10 groups (one per task) x 8 full 500-step episodes when all fail
   curve_points: 1          # one evaluation of the 500 starts costs about as much env time as an iteration
   heldout_episodes: 20     # two noise-free expert episodes per task
