@@ -17,11 +17,12 @@ from pfrl_gym.zoo.errors import ZooError
 
 def test_the_issue_suites_are_defined_and_valid():
     names = list_suites()
-    for name in ("smoke", "mw-dev", "aloha"):
+    for name in ("smoke", "mw-dev", "aloha", "mt10"):
         assert name in names
         suite = load_suite(name)
         assert suite.seeds and suite.tasks
     assert len(load_suite("mw-dev").tasks) == 4
+    assert load_suite("mt10").tasks == ("pfrl_gym/MetaWorld-MT10-v3",)  # ONE policy on the ten tasks
 
 
 def test_parents_are_added_and_order_follows_the_protocol():
@@ -63,6 +64,25 @@ def test_verdicts_need_a_margin_beyond_the_seed_spread():
     assert verdict(np.array([0.5, 0.5, 0.5]), np.array([0.8, 0.8, 0.8])) == "loses"
     assert verdict(np.array([0.53, 0.53]), np.array([0.5, 0.5])) == "ties"  # below 0.05
     assert verdict(np.array([0.9, 0.3]), np.array([0.5, 0.5])) == "ties"  # inside the spread
+
+
+def test_the_report_splits_a_multi_task_env_by_task(tmp_path):
+    from pfrl_gym.zoo.benchmark.report import write_report
+
+    suite = Suite(name="mt", tasks=("pfrl_gym/MetaWorld-MT10-v3", "pfrl_gym/PointReach-v0"), arms=("bc",), seeds=(0, 1))
+    records = {}
+    for task in suite.tasks:
+        for seed in suite.seeds:
+            split = {"reach-v3": 1.0 - seed, "push-v3": 0.0} if "MT10" in task else {}
+            records[RunKey(task, "bc", seed)] = {
+                "task": task, "arm": "bc", "seed": seed, "success": 0.5, "wall_seconds": 1.0, "eval_seconds": 0.5,
+                "diagnostics": {}, "curve": {"steps": [5], "success": [0.5]}, "task_success": split,
+            }
+    report = write_report(suite, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite mt", 0.0).read_text()
+    table = report.split("## Final success rate per task of a multi-task env")[1].split("## Training time")[0]
+    assert "pfrl_gym/MetaWorld-MT10-v3: one policy per arm and seed on all 2 tasks" in table
+    assert "| reach-v3 | 0.50 ± 0.50 |" in table and "| push-v3 | 0.00 ± 0.00 |" in table
+    assert "PointReach" not in table  # a single-task env has no split
 
 
 def _read_csv(path):
