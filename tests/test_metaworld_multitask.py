@@ -140,7 +140,8 @@ def test_evaluation_splits_success_by_task(mt10, tmp_path):
     assert task_success_rates(np.array(["a", "a", "b"]), np.array([True, False, True])) == {"a": 0.5, "b": 1.0}
     assert task_success_rates(np.array(["a", "a"]), np.array([True, False])) == {}  # one task: nothing to split
     assert task_success_rates(None, np.array([True])) == {}
-    np.savez(tmp_path / "evaluations.npz", timesteps=np.array([1, 2]), successes=np.zeros((2, 3)), tasks=result.tasks[:3])
+    history = {"timesteps": np.array([1, 2]), "successes": np.zeros((2, 3)), "tasks": result.tasks[:3]}
+    np.savez(tmp_path / "evaluations.npz", **history)
     history = load_evaluations(tmp_path, up_to=1)
     assert history["timesteps"].tolist() == [1] and history["tasks"].tolist() == list(MT10_TASKS[:3])
 
@@ -155,7 +156,7 @@ def test_bad_task_lists_and_starts_are_refused():
     with pytest.raises(ValueError, match="must not repeat"):
         MetaWorldMultiTaskEnv(("reach-v3", "reach-v3"))
     env = MetaWorldMultiTaskEnv(("reach-v3", "push-v3"))
-    with pytest.raises(ValueError, match=r"\[0, 100\) \(2 tasks x 50 variations\)"):
+    with pytest.raises(ValueError, match=r"\[0, 100\)"):
         env.reset(options={"task_idx": 100})
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(4))

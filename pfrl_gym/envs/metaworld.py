@@ -50,6 +50,7 @@ __all__ = [
     "benchmark_tasks",
     "metaworld_env_id",
     "register_metaworld_envs",
+    "reset_start",
     "task_variations",
 ]
 
@@ -194,7 +195,7 @@ _POLICY_GAIN_WARNING = r"Constant\(s\) may be too high"
 
 def metaworld_env_id(task_name: str) -> str:
     """The pfrl_gym env id of a Meta-World task, e.g. ``"reach-v3"`` -> ``"pfrl_gym/MetaWorld-reach-v3"``."""
-    _check_task_name(task_name)
+    check_task_name(task_name)
     return METAWORLD_ID_PREFIX + task_name
 
 
@@ -221,16 +222,36 @@ def benchmark_tasks(task_name: str, benchmark_seed: int = 0) -> tuple[Task, ...]
     """
     import metaworld
 
-    _check_task_name(task_name)
+    check_task_name(task_name)
     return tuple(metaworld.MT1(task_name, seed=benchmark_seed).train_tasks)
 
 
-def _check_task_name(task_name: str) -> None:
+def check_task_name(task_name: str) -> None:
     if task_name not in METAWORLD_INSTRUCTIONS:
         raise ValueError(
             f"unknown Meta-World task {task_name!r}; use one of the 50 MT1 names, e.g. 'reach-v3' or "
             f"'peg-insert-side-v3' (all in pfrl_gym.envs.metaworld.METAWORLD_TASKS)."
         )
+
+
+def reset_start(seed: int | None, options: dict[str, Any] | None, count: int, rng: np.random.Generator) -> int:
+    """The start a reset picks among ``count``: ``options["task_idx"]``, else ``seed % count``, else one from ``rng``.
+
+    :raises ValueError: for an option other than ``task_idx`` or a ``task_idx`` outside ``[0, count)``.
+    """
+    options = options or {}
+    unknown = set(options) - {"task_idx"}
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {sorted(unknown)}; the only option is 'task_idx'")
+    if "task_idx" in options:
+        task_idx = options["task_idx"]
+        valid = isinstance(task_idx, (int, np.integer)) and not isinstance(task_idx, bool)
+        if not valid or not 0 <= task_idx < count:
+            raise ValueError(f"options['task_idx'] must be an int in [0, {count}), got {task_idx!r}")
+        return int(task_idx)
+    if seed is not None:
+        return int(seed) % count
+    return int(rng.integers(count))
 
 
 class MetaWorldEnv(gym.Env):
@@ -274,7 +295,7 @@ class MetaWorldEnv(gym.Env):
         width: int = 480,
         height: int = 480,
     ):
-        _check_task_name(task_name)
+        check_task_name(task_name)
         if reward_type not in ("dense", "sparse"):
             raise ValueError(f"reward_type must be 'dense' or 'sparse', got {reward_type!r}")
         if isinstance(benchmark_seed, bool) or not isinstance(benchmark_seed, (int, np.integer)):
@@ -317,28 +338,11 @@ class MetaWorldEnv(gym.Env):
         # Meta-World clips step observations to these bounds but not the reset one: clip both alike.
         return np.clip(raw, self._obs_low, self._obs_high).astype(np.float32)
 
-    def _variation(self, seed: int | None, options: dict[str, Any] | None) -> int:
-        options = options or {}
-        unknown = set(options) - {"task_idx"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; the only option is 'task_idx'")
-        if "task_idx" in options:
-            task_idx = options["task_idx"]
-            valid = isinstance(task_idx, (int, np.integer)) and not isinstance(task_idx, bool)
-            if not valid or not 0 <= task_idx < self.num_variations:
-                raise ValueError(
-                    f"options['task_idx'] must be an int in [0, {self.num_variations}), got {task_idx!r}"
-                )
-            return int(task_idx)
-        if seed is not None:
-            return int(seed) % self.num_variations
-        return int(self.np_random.integers(self.num_variations))
-
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        task_idx = self._variation(seed, options)
+        task_idx = reset_start(seed, options, self.num_variations, self.np_random)
         self._env.set_task(self._tasks[task_idx])
         raw, _ = self._env.reset()
         self.task_idx = task_idx

@@ -36,7 +36,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from pfrl_gym.envs.metaworld import METAWORLD_INSTRUCTIONS, NUM_VARIATIONS, MetaWorldEnv, _check_task_name
+from pfrl_gym.envs.metaworld import (
+    METAWORLD_INSTRUCTIONS,
+    NUM_VARIATIONS,
+    MetaWorldEnv,
+    check_task_name,
+    reset_start,
+)
 
 __all__ = ["MetaWorldMultiTaskEnv", "task_observation_bounds"]
 
@@ -83,7 +89,7 @@ class MetaWorldMultiTaskEnv(gym.Env):
                 "e.g. pfrl_gym.envs.metaworld.MT10_TASKS"
             )
         for task_name in tasks:
-            _check_task_name(task_name)
+            check_task_name(task_name)
         if len(set(tasks)) != len(tasks):
             raise ValueError(f"tasks must not repeat a task, got {list(tasks)}")
         self.tasks: tuple[str, ...] = tuple(tasks)
@@ -119,29 +125,11 @@ class MetaWorldMultiTaskEnv(gym.Env):
             self._envs[task_name] = MetaWorldEnv(task_name, **self._env_kwargs)
         return self._envs[task_name]
 
-    def _start_index(self, seed: int | None, options: dict[str, Any] | None) -> int:
-        options = options or {}
-        unknown = set(options) - {"task_idx"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; the only option is 'task_idx'")
-        if "task_idx" in options:
-            task_idx = options["task_idx"]
-            valid = isinstance(task_idx, (int, np.integer)) and not isinstance(task_idx, bool)
-            if not valid or not 0 <= task_idx < self.num_variations:
-                raise ValueError(
-                    f"options['task_idx'] must be an int in [0, {self.num_variations}) "
-                    f"({self.n_tasks} tasks x {NUM_VARIATIONS} variations), got {task_idx!r}"
-                )
-            return int(task_idx)
-        if seed is not None:
-            return int(seed) % self.num_variations
-        return int(self.np_random.integers(self.num_variations))
-
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        task_idx = self._start_index(seed, options)
+        task_idx = reset_start(seed, options, self.num_variations, self.np_random)
         task_name, variation = self.start(task_idx)
         self._current = self._sub_env(task_name)
         self.task_name, self.instruction, self.task_idx = task_name, METAWORLD_INSTRUCTIONS[task_name], task_idx

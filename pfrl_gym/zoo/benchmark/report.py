@@ -44,6 +44,7 @@ CSV_COLUMNS = (
     "commit",
 )
 MIN_EFFECT = 0.05
+PER_TASK_HEADING = "Final success rate per task of a multi-task env"
 OFFLINE_COLORS = {"bc": "gray", "pf_awr": "black"}  # the online arms take the colour cycle
 
 
@@ -345,7 +346,7 @@ def write_report(
         "",
         *_success_table(suite, records),
         "",
-        *(["## Final success rate per task of a multi-task env (mean ± std over seeds)", "", *per_task] if per_task else []),
+        *([f"## {PER_TASK_HEADING} (mean ± std over seeds)", "", *per_task] if per_task else []),
         "## Training time (seconds per run, evaluation excluded)",
         "",
         *_time_table(suite, records),
