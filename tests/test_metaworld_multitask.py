@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("metaworld")
 
 from pfrl_gym.algos.groups import make_group_vec_env  # noqa: E402
-from pfrl_gym.data.demos import collect_demos, load_demos  # noqa: E402
+from pfrl_gym.data.demos import collect_demos, dataset_summary, load_demos  # noqa: E402
 from pfrl_gym.envs import make_expert  # noqa: E402
 from pfrl_gym.envs.metaworld import (  # noqa: E402
     METAWORLD_INSTRUCTIONS,
@@ -110,6 +110,9 @@ def test_demos_cycle_through_the_tasks_with_their_instructions(tmp_path):
     assert [t.task for t in trajectories] == list(MT10_TASKS)  # seeds 1000..1009: one per task
     assert [t.instruction for t in trajectories] == [METAWORLD_INSTRUCTIONS[task] for task in MT10_TASKS]
     assert all(t.success for t in trajectories)
+    summary = dataset_summary(path)
+    assert summary["tasks"] == sorted(MT10_TASKS)
+    assert summary["task_success"] == {task: (1, 1) for task in MT10_TASKS}
 
 
 def test_groups_of_one_iteration_cover_every_task_and_keep_their_task():

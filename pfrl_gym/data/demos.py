@@ -471,11 +471,16 @@ def load_demos(
 def dataset_summary(dataset: DatasetRef) -> dict[str, Any]:
     """Counts and provenance of a dataset, read from its metadata only (no observations are loaded).
 
-    :return: ``dataset_id, path, env_id, tasks, expert, noise, episodes, steps, successes, success_rate``.
+    :return: ``dataset_id, path, env_id, tasks, expert, noise, episodes, steps, successes, success_rate``
+        and ``task_success``: ``{task: (episodes, successes)}`` in order of first appearance.
     """
     opened = _open(dataset)
     successes = sum(bool(metadata["success"]) for metadata in opened.episode_metadata)
     episodes = len(opened.episode_metadata)
+    task_success: dict[str, tuple[int, int]] = {}
+    for metadata in opened.episode_metadata:
+        count, succeeded = task_success.get(str(metadata["task"]), (0, 0))
+        task_success[str(metadata["task"])] = (count + 1, succeeded + bool(metadata["success"]))
     return {
         "dataset_id": opened.metadata.get("dataset_id"),
         "path": str(opened.data_dir.parent),
@@ -487,4 +492,5 @@ def dataset_summary(dataset: DatasetRef) -> dict[str, Any]:
         "steps": int(opened.metadata["total_steps"]),
         "successes": successes,
         "success_rate": successes / episodes,
+        "task_success": task_success,
     }

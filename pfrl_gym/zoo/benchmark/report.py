@@ -164,6 +164,9 @@ def _demo_table(suite: Suite, out: Path) -> list[str]:
             f"| {task} | {suite.noise_for(task):g} | {summary['episodes']} | {summary['success_rate']:.2f} | "
             f"{summary['steps']} |"
         )
+        if len(summary["task_success"]) > 1:  # a multi-task env: its tasks' shares, one row each
+            for name, (count, succeeded) in summary["task_success"].items():
+                lines.append(f"| ↳ {name} | | {count} | {succeeded / count:.2f} | |")
     return lines
 
 
