@@ -98,15 +98,29 @@ def test_local_executor_returns_values_and_exceptions(in_process):
         assert failure_message(failed.exception()) == "RuntimeError: seed 3 diverged"
 
 
-def test_local_killed_worker_is_reported_not_dropped():
-    with LocalExecutor(jobs=1) as executor:
+def test_local_killed_worker_is_retried_and_costs_only_its_run(tmp_path):
+    marker = tmp_path / "attempted"
+    with LocalExecutor(jobs=1, max_retries=1) as executor:
+        first = executor.submit(kill_self_once, str(marker), resources=RunResources())
+        after = executor.submit(add, 1, 2, resources=RunResources())  # queued behind the dying run
+        assert first.result(timeout=120) == "second attempt"
+        assert after.result(timeout=120) == 3
+
+
+def test_local_killed_worker_without_retries_is_reported_not_dropped():
+    with LocalExecutor(jobs=2, max_retries=0) as executor:
+        killed = executor.submit(kill_self, resources=RunResources())
+        others = [executor.submit(add, i, 1, resources=RunResources()) for i in range(3)]
         with pytest.raises(BrokenProcessPool):
-            executor.submit(kill_self, resources=RunResources()).result(timeout=60)
+            killed.result(timeout=120)
+        assert [future.result(timeout=120) for future in others] == [1, 2, 3]
 
 
 def test_bad_executor_arguments_name_the_fix():
     with pytest.raises(ZooError, match="jobs must be >= 1"):
         LocalExecutor(jobs=0)
+    with pytest.raises(ZooError, match="max_retries must be >= 0"):
+        LocalExecutor(jobs=1, max_retries=-1)
     with pytest.raises(ZooError, match="use jobs=1"):
         LocalExecutor(jobs=2, in_process=True)
     with pytest.raises(ZooError, match="add --ray"):

@@ -17,11 +17,11 @@ collects the records and writes any tables itself. Nothing here imports Ray unle
 :class:`RayExecutor` is made (``pfrl-zoo`` without ``--ray`` never imports it). ``docs/scaling.md``
 says how to use a cluster.
 
-Failures are reported, never dropped: an exception raised by a run reaches its future (with the
-worker's traceback text); a worker process that dies (killed, out of memory) fails its future with
-:class:`concurrent.futures.process.BrokenProcessPool` locally (and, as the pool is then unusable,
-every run not yet finished), and is retried ``max_retries`` times under Ray before its future fails
-with Ray's ``WorkerCrashedError``.
+Failures are reported, never dropped, and both executors treat them alike: an exception raised by
+a run reaches its future (with the worker's traceback text) and is not retried; a run whose worker
+process dies (killed, out of memory) is started again ``max_retries`` times, then its future fails
+(locally with :class:`concurrent.futures.process.BrokenProcessPool`, under Ray with Ray's
+``WorkerCrashedError``). A death costs only that run: every local run has a process of its own.
 """
 
 from __future__ import annotations
@@ -29,8 +29,11 @@ from __future__ import annotations
 import concurrent.futures
 import multiprocessing
 import os
+import queue
 import sys
+import threading
 from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
@@ -94,42 +97,74 @@ class _ShutdownOnExit:
 
 
 class LocalExecutor(_ShutdownOnExit):
-    """``jobs`` runs at a time in fresh ``spawn`` processes of this machine (resources are not checked).
+    """``jobs`` runs at a time, each in a fresh ``spawn`` process of this machine (resources are not checked).
 
-    Spawned processes import everything anew (no CUDA or thread state is inherited), so ``fn``
-    must be importable: a module-level function, not a lambda or a nested function.
+    Runs start in the order they were submitted. Spawned processes import everything anew (no
+    CUDA or thread state is inherited), so ``fn`` must be importable: a module-level function,
+    not a lambda or a nested function. Each run gets a process of its own, so a process that
+    dies takes only its run with it; that run is started again up to ``max_retries`` times.
 
     :param jobs: processes at a time (>= 1).
     :param in_process: run each function at once in this process instead (``jobs`` must be 1):
         for debugging, since breakpoints and tracebacks then work as usual.
+    :param max_retries: re-executions of a run whose process died (>= 0), as :class:`RayExecutor`'s.
     """
 
-    def __init__(self, jobs: int = 1, in_process: bool = False) -> None:
+    def __init__(self, jobs: int = 1, in_process: bool = False, max_retries: int = 2) -> None:
         if jobs < 1:
             raise ZooError(f"--jobs must be >= 1, got {jobs}")
         if in_process and jobs != 1:
             raise ZooError(f"in-process runs execute one at a time; use jobs=1 (got {jobs}) or in_process=False")
+        if max_retries < 0:
+            raise ZooError(f"max_retries must be >= 0, got {max_retries}")
         self.jobs = jobs
         self.in_process = in_process
-        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self.max_retries = max_retries
+        self._queue: queue.SimpleQueue[tuple[concurrent.futures.Future[Any], Callable[..., Any], tuple] | None]
+        self._queue = queue.SimpleQueue()
+        self._workers: list[threading.Thread] = []
         if not in_process:
-            self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=jobs, mp_context=multiprocessing.get_context("spawn")
-            )
+            for _ in range(jobs):
+                worker = threading.Thread(target=self._work, daemon=True)
+                worker.start()
+                self._workers.append(worker)
 
     def submit(self, fn: Callable[..., T], /, *args: Any, resources: RunResources) -> concurrent.futures.Future[T]:
-        if self._pool is not None:
-            return self._pool.submit(fn, *args)
         future: concurrent.futures.Future[T] = concurrent.futures.Future()
+        if not self.in_process:
+            self._queue.put((future, fn, args))
+            return future
         try:
             future.set_result(fn(*args))
-        except Exception as error:  # noqa: BLE001  (the future carries it, as a process pool's would)
+        except Exception as error:  # noqa: BLE001  (the future carries it, as a process's would)
             future.set_exception(error)
         return future
 
+    def _work(self) -> None:
+        """One of the ``jobs`` slots: take the next run, execute it in its own process, repeat."""
+        context = multiprocessing.get_context("spawn")
+        while (item := self._queue.get()) is not None:
+            future, fn, args = item
+            if not future.set_running_or_notify_cancel():
+                continue
+            for attempt in range(self.max_retries + 1):
+                with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context) as process:
+                    try:
+                        future.set_result(process.submit(fn, *args).result())
+                    except BrokenProcessPool as error:  # the process died: start the run again
+                        if attempt == self.max_retries:
+                            future.set_exception(error)
+                        continue
+                    except BaseException as error:  # noqa: BLE001  (the run's own exception: not retried)
+                        future.set_exception(error)
+                    break
+
     def shutdown(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
+        for _ in self._workers:
+            self._queue.put(None)
+        for worker in self._workers:
+            worker.join()
+        self._workers.clear()
 
 
 class RayExecutor(_ShutdownOnExit):
