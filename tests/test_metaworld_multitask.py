@@ -123,9 +123,11 @@ def test_groups_of_one_iteration_cover_every_task_and_keep_their_task():
         return np.zeros((n, 20), dtype=np.float32), np.zeros(n, dtype=np.float32), None
 
     for iteration in range(2):
-        episodes, _ = groups.collect_episodes(policy_fn, iteration)
+        episodes, stats = groups.collect_episodes(policy_fn, iteration)
         tasks = [episode.task for episode in episodes]
         assert tasks == [task for task in MT10_TASKS for _ in range(2)]
+        assert stats.tasks.tolist() == list(MT10_TASKS)
+        assert {f"rollout/success_rate/{task}" for task in MT10_TASKS} <= set(stats.as_dict())
         assert [episode.instruction for episode in episodes] == [METAWORLD_INSTRUCTIONS[task] for task in tasks]
     groups.close()
 

@@ -116,10 +116,12 @@ class RolloutStats:
 
     :param successes: ``(n_groups, group_size)`` bool, the trajectory rewards ``R_i`` of eq. grpo.
     :param episode_lengths: ``(n_groups, group_size)`` env steps per episode.
+    :param tasks: ``(n_groups,)`` task of each group (``None``: not recorded).
     """
 
     successes: np.ndarray
     episode_lengths: np.ndarray
+    tasks: np.ndarray | None = None
 
     @property
     def success_rate(self) -> float:
@@ -153,7 +155,11 @@ class RolloutStats:
             "uniform_groups",
             "all_fail_groups",
         )
-        return {prefix + name: float(getattr(self, name)) for name in names}
+        scalars = {prefix + name: float(getattr(self, name)) for name in names}
+        if self.tasks is not None and len(set(self.tasks.tolist())) > 1:  # multi-task: success per task
+            for task in dict.fromkeys(self.tasks.tolist()):
+                scalars[f"{prefix}success_rate/{task}"] = float(self.successes[self.tasks == task].mean())
+        return scalars
 
 
 class GroupRolloutEnv:
@@ -388,6 +394,7 @@ class GroupRolloutEnv:
         stats = RolloutStats(
             successes=self.successes.reshape(self.n_groups, self.group_size).copy(),
             episode_lengths=self.env_steps.reshape(self.n_groups, self.group_size).copy(),
+            tasks=np.array([episode.task for episode in episodes[:: self.group_size]]),
         )
         return episodes, stats
 
