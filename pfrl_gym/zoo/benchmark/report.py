@@ -223,6 +223,7 @@ def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
         ("progress/voc_failure", "VOC failures (last)"),
         ("progress/voc_success", "VOC successes (last)"),
         ("train/clip_fraction:mean", "clip fraction (mean)"),
+        ("train/approx_kl:mean", "approx KL (mean)"),
         ("time/rollout_s:mean", "rollout s/iter"),
         ("time/field_update_s:mean", "field update s/iter"),
         ("time/policy_update_s:mean", "policy update s/iter"),
