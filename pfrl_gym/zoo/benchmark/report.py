@@ -314,6 +314,7 @@ def write_report(
     span = _span(out, records)
     commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
     per_task = _task_success_table(suite, records)
+    multi_task = bool(per_task) or any(line.startswith("| ↳") for line in _demo_table(suite, out))
     body = [
         f"# Benchmark suite `{suite.name}`",
         "",
@@ -324,7 +325,9 @@ def write_report(
         "",
         suite.description.strip(),
         "",
-        f"Protocol: {suite.demos} scripted-expert demonstrations per task at action noise "
+        f"Protocol: {suite.demos} scripted-expert demonstrations per env id"
+        + (" (a multi-task env's are shared among its tasks, see the table of demonstrations)" if multi_task else "")
+        + " at action noise "
         + ", ".join(sorted({f"{suite.noise_for(task):g}" for task in suite.tasks}))
         + (" (per task, see the table of demonstrations)" if isinstance(suite.demo_noise, Mapping) else "")
         + "; "
