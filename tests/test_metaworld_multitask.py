@@ -142,6 +142,7 @@ def test_evaluation_splits_success_by_task(mt10, tmp_path):
     assert result.tasks.tolist() == [*MT10_TASKS, *MT10_TASKS[:2]]
     rates = result.task_success_rates()
     assert list(rates) == list(MT10_TASKS) and all(rate == 0.0 for rate in rates.values())
+    assert result.summary().endswith("; per task: " + ", ".join(f"{task} 0.00" for task in MT10_TASKS))
     assert task_success_rates(np.array(["a", "a", "b"]), np.array([True, False, True])) == {"a": 0.5, "b": 1.0}
     assert task_success_rates(np.array(["a", "a"]), np.array([True, False])) == {}  # one task: nothing to split
     assert task_success_rates(None, np.array([True])) == {}

@@ -66,11 +66,15 @@ class EvalResult:
         return task_success_rates(self.tasks, self.successes)
 
     def summary(self) -> str:
-        """``success 0.84 (42/50), return 12.3 +/- 2.0, length 121``."""
-        return (
+        """``success 0.84 (42/50), return 12.3 +/- 2.0, length 121`` (then ``; per task: reach-v3 0.90, ...``)."""
+        text = (
             f"success {self.success_rate:.2f} ({int(self.successes.sum())}/{len(self.successes)}), "
             f"return {self.returns.mean():.2f} +/- {self.returns.std():.2f}, length {self.lengths.mean():.0f}"
         )
+        per_task = self.task_success_rates()
+        if per_task:
+            text += "; per task: " + ", ".join(f"{task} {rate:.2f}" for task, rate in per_task.items())
+        return text
 
 
 def evaluate(
