@@ -83,6 +83,9 @@ def test_the_report_splits_a_multi_task_env_by_task(tmp_path):
     assert "pfrl_gym/MetaWorld-MT10-v3: one policy per arm and seed on all 2 tasks" in table
     assert "| reach-v3 | 0.50 ± 0.50 |" in table and "| push-v3 | 0.00 ± 0.00 |" in table
     assert "PointReach" not in table  # a single-task env has no split
+    rows = {(row["task"], row["seed"]): row for row in _read_csv(tmp_path / "results.csv")}
+    assert json.loads(rows["pfrl_gym/MetaWorld-MT10-v3", "1"]["task_success"]) == {"reach-v3": 0.0, "push-v3": 0.0}
+    assert rows["pfrl_gym/PointReach-v0", "0"]["task_success"] == ""
 
 
 def _read_csv(path):

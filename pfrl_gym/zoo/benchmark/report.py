@@ -9,6 +9,7 @@ rough rule, not a significance test; the per-seed numbers are in ``results.csv``
 from __future__ import annotations
 
 import csv
+import json
 import math
 import time
 from collections.abc import Mapping
@@ -41,6 +42,7 @@ CSV_COLUMNS = (
     "eval_seconds",
     "train_seconds",
     "voc_heldout",
+    "task_success",
     "commit",
 )
 MIN_EFFECT = 0.05
@@ -80,7 +82,8 @@ def _write_csv(path: Path, records: Mapping[Any, Mapping[str, Any]]) -> None:
         writer = csv.DictWriter(file, fieldnames=CSV_COLUMNS, extrasaction="ignore")
         writer.writeheader()
         for record in sorted(records.values(), key=lambda r: (r["task"], list(ARMS).index(r["arm"]), r["seed"])):
-            writer.writerow({**record, "train_seconds": _train_seconds(record)})
+            per_task = json.dumps(record["task_success"]) if record.get("task_success") else ""
+            writer.writerow({**record, "train_seconds": _train_seconds(record), "task_success": per_task})
 
 
 def _learning_curves(suite: Suite, path: Path, task: str, records: Mapping[Any, Mapping[str, Any]]) -> Path | None:
