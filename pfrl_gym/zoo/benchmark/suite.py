@@ -89,10 +89,12 @@ class Suite:
     """A benchmark suite (one entry of ``benchmarks.yml``).
 
     :param name: the suite's name (its output folder ``benchmarks/<name>/``).
-    :param tasks: env ids, each trained on its own.
+    :param tasks: env ids, each trained on its own (a multi-task env id such as
+        ``pfrl_gym/MetaWorld-MT10-v3`` is one task here: one policy on all of its tasks).
     :param seeds: training seeds of every (task, arm).
     :param arms: arms to run (keys of :data:`ARMS`; parents are added).
-    :param demos: scripted-expert episodes per task.
+    :param demos: scripted-expert episodes per env id (a multi-task env's consecutive reset seeds
+        cycle through its tasks, so 100 demos of MT10 are 10 per task).
     :param demo_noise: their action-noise std (failures are wanted), or ``{task: std}`` where the
         experts' tolerance differs (ALOHA insertion fails every time at 0.2, transfer-cube rarely at 0.3).
     :param offline_steps: gradient steps of the offline arms.
