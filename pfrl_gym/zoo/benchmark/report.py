@@ -317,7 +317,8 @@ def write_report(
     span = _span(out, records)
     commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
     per_task = _task_success_table(suite, records)
-    multi_task = bool(per_task) or any(line.startswith("| ↳") for line in _demo_table(suite, out))
+    demo_lines = _demo_table(suite, out)
+    multi_task = bool(per_task) or any(line.startswith("| ↳") for line in demo_lines)
     body = [
         f"# Benchmark suite `{suite.name}`",
         "",
@@ -350,7 +351,7 @@ def write_report(
         "",
         "## Demonstrations (shared by every arm and seed)",
         "",
-        *_demo_table(suite, out),
+        *demo_lines,
         "",
         "## Final success rate (mean ± std over seeds)",
         "",
