@@ -39,6 +39,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pfrl_gym.data.trajectory import Trajectory
+from pfrl_gym.progress.metrics import task_success_rates
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 from pfrl_gym.wrappers.instruction import InstructionWrapper, flat_observation_dim, flatten_observations
 from pfrl_gym.wrappers.success import read_success
@@ -156,9 +157,10 @@ class RolloutStats:
             "all_fail_groups",
         )
         scalars = {prefix + name: float(getattr(self, name)) for name in names}
-        if self.tasks is not None and len(set(self.tasks.tolist())) > 1:  # multi-task: success per task
-            for task in dict.fromkeys(self.tasks.tolist()):
-                scalars[f"{prefix}success_rate/{task}"] = float(self.successes[self.tasks == task].mean())
+        if self.tasks is not None:  # multi-task: success per task
+            episode_tasks = np.repeat(self.tasks, self.successes.shape[1])
+            for task, rate in task_success_rates(episode_tasks, self.successes.ravel()).items():
+                scalars[f"{prefix}success_rate/{task}"] = rate
         return scalars
 
 

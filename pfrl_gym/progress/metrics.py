@@ -1,10 +1,10 @@
-"""Diagnostics of a learned progress signal."""
+"""Diagnostics of a learned progress signal (VOC, rank correlation) and of outcomes (success per task)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rank_correlation", "value_order_correlation"]
+__all__ = ["rank_correlation", "task_success_rates", "value_order_correlation"]
 
 
 def _ranks(values: np.ndarray) -> np.ndarray:
@@ -40,3 +40,17 @@ def value_order_correlation(values: np.ndarray) -> float:
     """
     values = np.asarray(values, dtype=np.float64).ravel()
     return rank_correlation(values, np.arange(len(values)))
+
+
+def task_success_rates(tasks: np.ndarray | None, successes: np.ndarray) -> dict[str, float]:
+    """Success rate of each task among ``tasks`` (one entry per episode), in order of first appearance.
+
+    Empty when ``tasks`` is ``None`` or names a single task: the overall rate says it all then.
+    """
+    if tasks is None:
+        return {}
+    names = list(dict.fromkeys(np.asarray(tasks).tolist()))
+    if len(names) < 2:
+        return {}
+    successes = np.asarray(successes, dtype=bool)
+    return {name: float(successes[np.asarray(tasks) == name].mean()) for name in names}

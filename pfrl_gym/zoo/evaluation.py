@@ -18,6 +18,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
+from pfrl_gym.progress.metrics import task_success_rates
 from pfrl_gym.wrappers.success import read_success
 
 __all__ = [
@@ -115,20 +116,6 @@ def evaluate(
         np.asarray(lengths, dtype=np.int64),
         None if None in tasks else np.asarray(tasks, dtype=str),
     )
-
-
-def task_success_rates(tasks: np.ndarray | None, successes: np.ndarray) -> dict[str, float]:
-    """Success rate of each task among ``tasks`` (one entry per episode), in order of first appearance.
-
-    Empty when ``tasks`` is ``None`` or names a single task: the overall rate says it all then.
-    """
-    if tasks is None:
-        return {}
-    names = list(dict.fromkeys(np.asarray(tasks).tolist()))
-    if len(names) < 2:
-        return {}
-    successes = np.asarray(successes, dtype=bool)
-    return {name: float(successes[np.asarray(tasks) == name].mean()) for name in names}
 
 
 def load_evaluations(run_dir: Path, up_to: int | None = None) -> dict[str, np.ndarray]:
