@@ -153,16 +153,17 @@ def _span(out: Path, records: Mapping[Any, Mapping[str, Any]]) -> str:
     return f"; made between {first} and {last} UTC ({(max(ends) - min(starts)) / 60:.0f} min of wall time)"
 
 
-def _demo_table(suite: Suite, out: Path) -> list[str]:
+def _demo_summaries(suite: Suite, out: Path) -> dict[str, dict[str, Any]]:
+    """``dataset_summary`` of each task's demonstrations that exist under ``out``."""
     from pfrl_gym.data.demos import dataset_summary
     from pfrl_gym.zoo.benchmark.runs import demos_dir
 
+    return {task: dataset_summary(demos_dir(out, task)) for task in suite.tasks if demos_dir(out, task).exists()}
+
+
+def _demo_table(suite: Suite, summaries: Mapping[str, Mapping[str, Any]]) -> list[str]:
     lines = ["| task | action noise | episodes | expert success | steps |", "|---|---:|---:|---:|---:|"]
-    for task in suite.tasks:
-        path = demos_dir(out, task)
-        if not path.exists():
-            continue
-        summary = dataset_summary(path)
+    for task, summary in summaries.items():
         lines.append(
             f"| {task} | {suite.noise_for(task):g} | {summary['episodes']} | {summary['success_rate']:.2f} | "
             f"{summary['steps']} |"
@@ -317,8 +318,8 @@ def write_report(
     span = _span(out, records)
     commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
     per_task = _task_success_table(suite, records)
-    demo_lines = _demo_table(suite, out)
-    multi_task = bool(per_task) or any(line.startswith("| ↳") for line in demo_lines)
+    summaries = _demo_summaries(suite, out)
+    multi_task = bool(per_task) or any(len(summary["task_success"]) > 1 for summary in summaries.values())
     body = [
         f"# Benchmark suite `{suite.name}`",
         "",
@@ -351,7 +352,7 @@ def write_report(
         "",
         "## Demonstrations (shared by every arm and seed)",
         "",
-        *demo_lines,
+        *_demo_table(suite, summaries),
         "",
         "## Final success rate (mean ± std over seeds)",
         "",
