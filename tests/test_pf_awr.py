@@ -133,15 +133,19 @@ def test_learn_logs_progress_and_weights(point_reach_demos):
         "train/imitation_loss",
     ):
         assert key in row and np.isfinite(row[key]), key
-    assert 0.0 < row["train/imitated_fraction"] < 1.0  # the failed demonstrations are left out
+    # the failed demonstrations are left out: imitation batches are drawn from the successes
+    assert row["train/imitated_fraction"] == 1.0
 
 
 def test_bc_logs_no_weights(point_reach_demos):
-    model = PFAWR("ChunkedPolicy", state_env(), point_reach_demos[:4], beta=None, seed=0, **SMALL)
+    model = PFAWR(
+        "ChunkedPolicy", state_env(), point_reach_demos[:4], beta=None, final_field_updates=3, seed=0, **SMALL
+    )
     recorder = Recorder()
     model.set_logger(Logger(None, [recorder]))
     model.learn(5, log_interval=5)
-    assert "progress/td_loss" in recorder.rows[0]
+    assert "progress/td_loss" in recorder.rows[0]  # from the field updates after the last step
+    assert model.progress_field.num_updates == 3
     assert not any(key.startswith("train/weight") for key in recorder.rows[0])
 
 

@@ -55,8 +55,12 @@ def _check_temperature(temperature: float) -> None:
 class GaussianChunkHead(ChunkHead):
     """Diagonal Gaussian: state-dependent mean, state-independent learned log-std (SB3-style).
 
-    The log-std is clamped to ``[LOG_STD_MIN, LOG_STD_MAX]``; samples are not
-    squashed (``predict`` clips them to the action space, as SB3 does).
+    The head works in normalised action units: ``mean = loc + scale * W h`` and
+    ``std = scale * exp(log_std)``, with ``loc`` / ``scale`` the demonstrations' per-dimension
+    action mean and std (:meth:`set_action_statistics`; 0 and 1 until set). The distribution
+    itself is over env actions, so log-probs and ratios need no correction. The log-std is
+    clamped to ``[LOG_STD_MIN, LOG_STD_MAX]``; samples are not squashed (``predict`` clips
+    them to the action space, as SB3 does).
     """
 
     def __init__(self, features_dim: int, action_dim: int, log_std_init: float = 0.0):
@@ -65,12 +69,30 @@ class GaussianChunkHead(ChunkHead):
         nn.init.orthogonal_(self.mean.weight, gain=0.01)
         nn.init.zeros_(self.mean.bias)
         self.log_std = nn.Parameter(th.full((action_dim,), float(log_std_init)))
+        self.register_buffer("action_loc", th.zeros(action_dim))
+        self.register_buffer("action_scale", th.ones(action_dim))
+
+    def set_action_statistics(self, loc: th.Tensor, scale: th.Tensor) -> None:
+        """Express the head in units of the data: ``loc`` / ``scale`` per chunk dimension, ``(D,)``."""
+        if loc.shape != self.action_loc.shape or scale.shape != self.action_scale.shape:
+            raise ValueError(f"action statistics must have shape {tuple(self.action_loc.shape)}")
+        if not (th.isfinite(loc).all() and th.isfinite(scale).all() and (scale > 0).all()):
+            raise ValueError("action statistics must be finite with a positive scale")
+        self.action_loc.copy_(loc)
+        self.action_scale.copy_(scale)
 
     def distribution(self, h: th.Tensor, temperature: float = 1.0) -> Normal:
         _check_temperature(temperature)
-        mean = self.mean(h)
-        std = self.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * temperature
+        mean = self.action_loc + self.action_scale * self.mean(h)
+        std = self.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * self.action_scale * temperature
         return Normal(mean, std.expand_as(mean), validate_args=False)
+
+    def residual_log_std(self, h: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """``log(rms(a - mean) / scale)`` per dimension: the log-std that maximises the likelihood
+        of ``actions`` under the current mean (what :meth:`calibrate_std` sets)."""
+        with th.no_grad():
+            residual = (actions - self.distribution(h).mean) / self.action_scale
+            return residual.pow(2).mean(dim=0).sqrt().clamp(min=1e-6).log()
 
     def log_prob(self, distribution: Distribution, actions: th.Tensor) -> th.Tensor:
         return distribution.log_prob(actions).sum(dim=-1)

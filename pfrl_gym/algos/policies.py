@@ -22,7 +22,7 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 
-from pfrl_gym.algos.heads import ChunkHead, GaussianChunkHead, TokenChunkHead
+from pfrl_gym.algos.heads import LOG_STD_MAX, LOG_STD_MIN, ChunkHead, GaussianChunkHead, TokenChunkHead
 from pfrl_gym.algos.trunks import MlpTrunk, Observation, ObservationLayout, TransformerTrunk
 
 __all__ = ["ChunkedPolicy", "DEFAULT_ACTION_HEAD", "DEFAULT_LEARNING_RATE"]
@@ -34,6 +34,11 @@ DEFAULT_ACTION_HEAD = "gaussian"
 DEFAULT_LEARNING_RATE = 3e-4
 TRUNKS = ("transformer", "mlp")
 ACTION_HEADS = ("gaussian", "tokens")
+#: floor of the state std a normalised input is divided by: Meta-World keeps 14 of its 39 numbers
+#: constant over a task's demonstrations, and a tiny std would blow any change of them up
+STATE_STD_FLOOR = 1e-2
+#: clip of normalised state inputs (SB3's VecNormalize clips at 10 too)
+NORMALIZED_STATE_CLIP = 10.0
 
 
 class ChunkedPolicy(BasePolicy):
@@ -58,7 +63,8 @@ class ChunkedPolicy(BasePolicy):
     :param state_token_dim: state values per transformer state token.
     :param mlp_hidden: MLP trunk layer sizes (the last is ``features_dim``).
     :param n_bins: bins per action dimension of the token head.
-    :param log_std_init: initial log-std of the Gaussian head.
+    :param log_std_init: initial log-std of the Gaussian head (in units of the data's action std
+        once :meth:`fit_data_statistics` has run).
     :param optimizer_class: optimiser (AdamW, as the paper).
     :param optimizer_kwargs: extra optimiser arguments, learning rate excluded.
     """
@@ -113,9 +119,18 @@ class ChunkedPolicy(BasePolicy):
         else:
             self.head = TokenChunkHead(self.features_dim, action_space.low, action_space.high, self.n_bins)
 
+        # Input normalisation (identity until fit_data_statistics): buffers, so saved with the policy
+        self.register_buffer("state_loc", th.zeros(self.layout.state_dim))
+        self.register_buffer("state_scale", th.ones(self.layout.state_dim))
+
         self._lr_schedule = lr_schedule
         learning_rate = DEFAULT_LEARNING_RATE if lr_schedule is None else lr_schedule(1)
-        self.optimizer = self.optimizer_class(self.parameters(), lr=learning_rate, **self.optimizer_kwargs)
+        optimizer_kwargs = dict(self.optimizer_kwargs)
+        if self.optimizer_class in (th.optim.Adam, th.optim.AdamW) and "foreach" not in optimizer_kwargs:
+            # the fused kernel: 4x faster than foreach on one CPU core (0.7 vs 2.8 ms per step with
+            # the 4096-word embedding table), and torch would pick a per-parameter loop on CPU
+            optimizer_kwargs.setdefault("fused", True)
+        self.optimizer = self.optimizer_class(self.parameters(), lr=learning_rate, **optimizer_kwargs)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -135,11 +150,62 @@ class ChunkedPolicy(BasePolicy):
         )
         return data
 
+    # --- data statistics -----------------------------------------------------------------
+
+    def fit_data_statistics(self, flat_observations: np.ndarray, action_chunks: np.ndarray | None = None) -> None:
+        """Normalise inputs (and Gaussian action units) by the statistics of the training data.
+
+        States are standardised per dimension, ``clip((s - mean) / max(std, STATE_STD_FLOOR), +-10)``,
+        in every forward; the Gaussian head predicts in units of the chunk dimensions' mean and std
+        (its distribution stays over env actions). The statistics are buffers: they are saved with
+        the policy, so a loaded policy acts the same, and online fine-tuning keeps those of its
+        imitation data. The token head's bins are fixed by the action bounds, so it keeps env units.
+
+        :param flat_observations: ``(N, flatdim)`` training observations (``spaces.flatten`` form).
+        :param action_chunks: ``(N, H * A)`` the chunks imitated from them.
+        """
+        states, _ = self.layout.split(np.asarray(flat_observations, dtype=np.float32), th.device("cpu"))
+        if len(states) < 2:
+            raise ValueError("data statistics need at least 2 observations")
+        if not th.isfinite(states).all():
+            raise ValueError("training observations hold NaN or inf: clean the dataset before training")
+        self.state_loc.copy_(states.mean(dim=0))
+        self.state_scale.copy_(states.std(dim=0).clamp(min=STATE_STD_FLOOR))
+        if action_chunks is not None and isinstance(self.head, GaussianChunkHead):
+            chunks = th.as_tensor(np.asarray(action_chunks, dtype=np.float32)).reshape(-1, self.action_dim)
+            span = th.as_tensor(self.action_space.high - self.action_space.low, dtype=th.float32).reshape(-1)
+            # floor: a dimension the demos never move (a held gripper) still gets a usable unit
+            floor = th.where(th.isfinite(span), 0.05 * span, th.ones_like(span)).clamp(min=1e-3)
+            loc, scale = chunks.mean(dim=0), th.maximum(chunks.std(dim=0), floor)
+            self.head.set_action_statistics(loc.to(self.device), scale.to(self.device))
+
+    def calibrate_std(self, flat_observations: np.ndarray, action_chunks: np.ndarray) -> None:
+        """Set the Gaussian log-std to the spread of ``action_chunks`` around the current mean.
+
+        The maximum-likelihood state-independent std given the mean, so sampled rollouts
+        are as noisy as the data they imitate (issue #15: the learned log-std left BC at
+        about twice the demos' spread). A no-op for the token head.
+        """
+        if not isinstance(self.head, GaussianChunkHead):
+            return
+        h = self.features(flat_observations)
+        log_std = self.head.residual_log_std(h, self._as_actions(action_chunks))
+        with th.no_grad():
+            self.head.log_std.copy_(log_std.clamp(LOG_STD_MIN, LOG_STD_MAX))
+
+    def action_std(self) -> th.Tensor | None:
+        """The Gaussian head's std per chunk dimension in env units (``None`` for tokens)."""
+        if not isinstance(self.head, GaussianChunkHead):
+            return None
+        with th.no_grad():
+            return self.head.log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp() * self.head.action_scale
+
     # --- trunk ---------------------------------------------------------------------------
 
     def _hidden(self, obs: Observation | PyTorchObs) -> th.Tensor:
-        """Trunk readout ``h`` with gradient (for training)."""
+        """Trunk readout ``h`` with gradient (for training), from normalised states."""
         state, context = self.layout.split(obs, self.device)
+        state = ((state - self.state_loc) / self.state_scale).clamp(-NORMALIZED_STATE_CLIP, NORMALIZED_STATE_CLIP)
         return self.trunk(state, context)
 
     def features(self, obs: Observation | PyTorchObs) -> th.Tensor:

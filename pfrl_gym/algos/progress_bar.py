@@ -15,6 +15,9 @@ __all__ = ["TimestepProgressBar"]
 class TimestepProgressBar(BaseCallback):
     """A rich/tqdm bar from the model's step count at the start of ``learn`` to ``total``.
 
+    It shows steps, rate and time left, and the latest ``train/loss`` where the algorithm
+    passes its ``metrics`` to the callbacks (PF-AWR / BC do).
+
     :param total: the run's whole budget in timesteps (a resumed run starts part-way).
     """
 
@@ -33,6 +36,9 @@ class TimestepProgressBar(BaseCallback):
     def _on_step(self) -> bool:
         self._bar.update(max(self.num_timesteps - self._shown, 0))
         self._shown = max(self.num_timesteps, self._shown)
+        metrics = self.locals.get("metrics")
+        if isinstance(metrics, dict) and "train/loss" in metrics and self.n_calls % 50 == 0:
+            self._bar.set_postfix(loss=f"{metrics['train/loss']:.3g}", refresh=False)
         return True
 
     def _on_training_end(self) -> None:

@@ -16,12 +16,17 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from pfrl_gym.data.trajectory import TaskKey, Trajectory, check_finite
 
-__all__ = ["TrajectoryBuffer", "TupleBatch"]
+__all__ = ["SAMPLE_UNITS", "SampleUnit", "TrajectoryBuffer", "TupleBatch", "step_chunks"]
+
+SampleUnit = Literal["transition", "trajectory"]
+#: what :meth:`TrajectoryBuffer.sample` draws uniformly over
+SAMPLE_UNITS: tuple[str, ...] = ("transition", "trajectory")
 
 
 @dataclass
@@ -50,6 +55,14 @@ class TupleBatch:
     has_subgoal: np.ndarray
     success: np.ndarray
     task: np.ndarray
+
+
+def step_chunks(actions: np.ndarray, chunk_size: int) -> np.ndarray:
+    """``(T, A)`` step actions -> ``(T, H * A)``: the chunk ``a_{t:t+H-1}`` starting at every step,
+    the last action repeated past the end (as :meth:`TrajectoryBuffer.action_chunks`)."""
+    actions = np.asarray(actions, dtype=np.float32)
+    rows = np.minimum(np.arange(len(actions))[:, None] + np.arange(chunk_size), len(actions) - 1)
+    return actions[rows].reshape(len(actions), chunk_size * actions.shape[1])
 
 
 class TrajectoryBuffer:
@@ -156,14 +169,33 @@ class TrajectoryBuffer:
             )
         return self._index_cache
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> TupleBatch:
-        """Draw ``batch_size`` tuples ``(t, t+, u, g)`` uniformly over stored transitions."""
+    def sample(
+        self,
+        batch_size: int,
+        rng: np.random.Generator,
+        per: SampleUnit = "transition",
+        successes_only: bool = False,
+    ) -> TupleBatch:
+        """Draw ``batch_size`` tuples ``(t, t+, u, g)``.
+
+        :param per: ``"transition"``: uniform over stored transitions (every step counts once, the
+            field's sampling); ``"trajectory"``: a trajectory uniformly, then a step uniformly in it
+            (every episode counts once, so long episodes, typically failures that ran to the time
+            limit, do not outweigh short successes).
+        :param successes_only: draw from successful trajectories only.
+        """
         if not self._slots:
             raise ValueError("cannot sample from an empty buffer: add trajectories first (add_trajectory)")
+        if per not in SAMPLE_UNITS:
+            raise ValueError(f"per must be one of {SAMPLE_UNITS}, got {per!r}")
         starts, transitions, cumulative, success, task = self._index()
-        draw = rng.integers(0, cumulative[-1], size=batch_size)
-        which = np.searchsorted(cumulative, draw, side="right")
-        step = draw - (cumulative[which] - transitions[which])  # t within its trajectory, 0 <= t < T
+        if per == "transition" and not successes_only:
+            draw = rng.integers(0, cumulative[-1], size=batch_size)
+            which = np.searchsorted(cumulative, draw, side="right")
+            step = draw - (cumulative[which] - transitions[which])  # t within its trajectory, 0 <= t < T
+        else:
+            which = self._draw_trajectories(batch_size, rng, per, successes_only)
+            step = (rng.random(batch_size) * transitions[which]).astype(np.int64)
         terminal = transitions[which]  # g = T
         step_next = np.minimum(step + self.chunk_size, terminal)
         # u uniform over the open interval (t+, g); absent when it is empty
@@ -184,6 +216,20 @@ class TrajectoryBuffer:
             success=success[which],
             task=task[which],
         )
+
+    def _draw_trajectories(
+        self, batch_size: int, rng: np.random.Generator, per: SampleUnit, successes_only: bool
+    ) -> np.ndarray:
+        """Slot indices of ``batch_size`` trajectories, drawn per trajectory or per transition."""
+        _, transitions, _, success, _ = self._index()
+        candidates = np.flatnonzero((transitions > 0) & (success if successes_only else True))
+        if len(candidates) == 0:
+            what = "successful trajectory" if successes_only else "trajectory with a transition"
+            raise ValueError(f"cannot sample: the buffer holds no {what}")
+        if per == "trajectory":
+            return candidates[rng.integers(0, len(candidates), size=batch_size)]
+        cumulative = np.cumsum(transitions[candidates])
+        return candidates[np.searchsorted(cumulative, rng.integers(0, cumulative[-1], size=batch_size), side="right")]
 
     def action_chunks(self, batch: TupleBatch) -> np.ndarray:
         """``a_{t:t+H-1}`` of each sample, ``(B, H * A)``; a chunk running past the episode's

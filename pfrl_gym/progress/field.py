@@ -173,8 +173,8 @@ class ProgressField:
         self.device = torch.device(device)
         self.head = _build_head(self.config).to(self.device)
         self.target_head = copy.deepcopy(self.head).requires_grad_(False)
-        # foreach: one fused kernel per step for all parameters (torch picks per-tensor loops on CPU otherwise)
-        self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay, foreach=True)
+        # fused: one kernel per step for all parameters (torch picks per-tensor loops on CPU otherwise)
+        self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay, fused=True)
         self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, seed=seed, device=self.device)
         self.buffer: TrajectoryBuffer | None = None
         if observation_dim is not None:
@@ -530,8 +530,8 @@ class ProgressField:
         field.head.load_state_dict(state["head"])
         field.target_head.load_state_dict(state["target_head"])
         field.optimizer.load_state_dict(state["optimizer"])
-        for group in field.optimizer.param_groups:  # checkpoints of older versions saved foreach=None
-            group["foreach"] = True
+        for group in field.optimizer.param_groups:  # checkpoints of older versions saved foreach / no fused
+            group["foreach"], group["fused"] = None, True
         field.prototypes.load_state_dict(state["prototypes"])
         if state["buffer"] is not None:
             buffer_state = {k: v.numpy() if torch.is_tensor(v) else v for k, v in state["buffer"].items()}

@@ -89,7 +89,10 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
         "-conf", "--conf-file", type=str, default=None, help="hyperparameter YAML (default: zoo_configs/<algo>.yml)"
     )
     _add_env_kwargs(parser)
-    parser.add_argument("-P", "--progress", action="store_true", help="show a progress bar")
+    parser.add_argument(
+        "-P", "--progress", action=argparse.BooleanOptionalAction, default=None,
+        help="show a progress bar with steps, loss and time left (default: when stderr is a terminal)",
+    )  # fmt: skip
     parser.add_argument("--dataset", type=str, default=None, help="demonstration dataset (Minari path or id)")
     parser.add_argument("--demos", type=int, default=None, help="collect N scripted-expert demos into the run")
     parser.add_argument("--demo-noise", type=float, default=None, help="action-noise std of those demos")
@@ -212,7 +215,10 @@ def _pipeline_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--online-algo", choices=("pf_grpo", "grpo"), default="pf_grpo", help="online stage")
     _add_env_kwargs(parser)
-    parser.add_argument("-P", "--progress", action="store_true", help="show progress bars")
+    parser.add_argument(
+        "-P", "--progress", action=argparse.BooleanOptionalAction, default=None,
+        help="show progress bars (default: when stderr is a terminal)",
+    )  # fmt: skip
     parser.add_argument("--device", type=str, default="auto", help="torch device")
     parser.add_argument("--num-threads", type=int, default=1, help="torch threads (-1: torch's default)")
     parser.add_argument("--verbose", type=int, default=0, help="1: the stages' training logs too")

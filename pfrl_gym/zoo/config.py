@@ -47,6 +47,8 @@ ZOO_KEYS: dict[str, str] = {
     "n_envs": "parallel training envs (algorithms that take a VecEnv)",
     "env_kwargs": "keyword arguments of gym.make, for the training AND the evaluation envs",
     "chunk_size": "H, env steps per action chunk (chunked algorithms)",
+    "execute_steps": "receding horizon: env steps run per chunk, 1..H (offline chunked algorithms; default H)",
+    "temporal_ensemble": "ACT temporal ensembling weight m >= 0: one env step per query (offline chunked algorithms)",
     "n_demos": "expert episodes to collect when neither --dataset nor --demos is given (algorithms with a dataset)",
     "demo_noise": "std of the expert's Gaussian action noise for those demos",
 }
@@ -98,6 +100,8 @@ class RunConfig:
     :param n_envs: training envs.
     :param env_kwargs: ``gym.make`` keyword arguments of the training and evaluation envs.
     :param chunk_size: ``H`` of chunked algorithms, ``None`` for the raw env.
+    :param execute_steps: env steps run per chunk (receding horizon), ``None``: the whole chunk.
+    :param temporal_ensemble: ACT's ``m`` of temporal ensembling, ``None``: none.
     :param n_demos: expert episodes to collect when no dataset is given.
     :param demo_noise: their action noise.
     :param source: ``<file>:<entry>`` the values came from.
@@ -108,6 +112,8 @@ class RunConfig:
     n_envs: int = 1
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     chunk_size: int | None = None
+    execute_steps: int | None = None
+    temporal_ensemble: float | None = None
     n_demos: int | None = None
     demo_noise: float = 0.0
     source: str = ""
@@ -142,6 +148,9 @@ def _allowed_zoo_keys(spec: AlgoSpec) -> list[str]:
         keys.append("n_envs")
     if spec.chunked:
         keys.append("chunk_size")
+    if spec.chunked and spec.offline:
+        # online algorithms count progress and log-probs in whole executed chunks
+        keys += ["execute_steps", "temporal_ensemble"]
     if spec.takes_dataset:
         keys += ["n_demos", "demo_noise"]
     return keys
@@ -220,6 +229,10 @@ def resolve_config(
     n_timesteps_value = _positive_int(entry.pop("n_timesteps"), "n_timesteps", where)
     n_envs = _positive_int(entry.pop("n_envs", 1), "n_envs", where)
     chunk_size = entry.pop("chunk_size", 1 if spec.chunked else None)
+    execute_steps = entry.pop("execute_steps", None)
+    temporal_ensemble = entry.pop("temporal_ensemble", None)
+    if temporal_ensemble is not None and (isinstance(temporal_ensemble, bool) or not isinstance(temporal_ensemble, int | float) or temporal_ensemble < 0):
+        raise ZooError(f"temporal_ensemble ({where}) must be a number >= 0, got {temporal_ensemble!r}")
     n_demos = entry.pop("n_demos", None)
     demo_noise = float(entry.pop("demo_noise", 0.0))
     return RunConfig(
@@ -228,6 +241,8 @@ def resolve_config(
         n_envs=n_envs,
         env_kwargs=_plain(merged_env_kwargs),
         chunk_size=None if chunk_size is None else _positive_int(chunk_size, "chunk_size", where),
+        execute_steps=None if execute_steps is None else _positive_int(execute_steps, "execute_steps", where),
+        temporal_ensemble=None if temporal_ensemble is None else float(temporal_ensemble),
         n_demos=None if n_demos is None else _positive_int(n_demos, "n_demos", where),
         demo_noise=demo_noise,
         source=f"{path}:{key}",

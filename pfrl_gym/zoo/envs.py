@@ -58,11 +58,15 @@ class EnvSetup:
     :param env_id: registered Gymnasium id.
     :param env_kwargs: ``gym.make`` keyword arguments (the run's config plus ``--env-kwargs``).
     :param chunk_size: ``H`` for ``ActionChunkWrapper(InstructionWrapper(env), H)``; ``None``: the raw env.
+    :param execute_steps: :class:`ActionChunkWrapper`'s receding horizon (``None``: whole chunks).
+    :param temporal_ensemble: :class:`ActionChunkWrapper`'s ACT ensembling ``m`` (``None``: none).
     """
 
     env_id: str
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     chunk_size: int | None = None
+    execute_steps: int | None = None
+    temporal_ensemble: float | None = None
 
     def make(self, render_mode: str | None = None) -> gym.Env:
         """A fresh env (``render_mode="rgb_array"`` for videos)."""
@@ -75,7 +79,14 @@ class EnvSetup:
             raise ZooError(f"cannot make {self.env_id} with env kwargs {kwargs}: {error}; fix --env-kwargs") from error
         if self.chunk_size is None:
             return env
-        return ActionChunkWrapper(InstructionWrapper(env), self.chunk_size)
+        try:
+            return ActionChunkWrapper(
+                InstructionWrapper(env), self.chunk_size, execute_steps=self.execute_steps,
+                temporal_ensemble=self.temporal_ensemble,
+            )  # fmt: skip
+        except ValueError as error:
+            env.close()
+            raise ZooError(f"{error}; fix execute_steps / temporal_ensemble in the config or -params") from error
 
 
 def make_training_env(

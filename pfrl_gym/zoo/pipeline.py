@@ -46,7 +46,7 @@ class PipelineOptions:
     eval_episodes: int | None = None
     online_algo: str = "pf_grpo"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    progress: bool = False
+    progress: bool | None = None
     device: str = "auto"
     verbose: int = 0
 

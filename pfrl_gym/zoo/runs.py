@@ -55,7 +55,7 @@ class TrainOptions:
     :param hyperparams: ``-params`` overrides.
     :param conf_file: ``-conf``.
     :param env_kwargs: ``--env-kwargs``.
-    :param progress: ``-P``.
+    :param progress: ``-P`` / ``--no-progress``; ``None``: a bar when stderr is a terminal.
     :param dataset: ``--dataset``.
     :param demos: ``--demos``.
     :param demo_noise: ``--demo-noise``.
@@ -76,7 +76,7 @@ class TrainOptions:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     conf_file: str | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    progress: bool = False
+    progress: bool | None = None
     dataset: str | None = None
     demos: int | None = None
     demo_noise: float | None = None

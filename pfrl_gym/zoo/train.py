@@ -13,6 +13,7 @@ table, into which :func:`pfrl_gym.zoo.algos.register_with_rl_zoo` adds the PF al
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -48,7 +49,11 @@ class TrainResult:
 
 def env_setup(spec: AlgoSpec, env_id: str, config: RunConfig) -> EnvSetup:
     """The env ``spec``'s policy acts in (chunked or raw), with the run's env kwargs."""
-    return EnvSetup(env_id, dict(config.env_kwargs), config.chunk_size if spec.chunked else None)
+    if not spec.chunked:
+        return EnvSetup(env_id, dict(config.env_kwargs))
+    return EnvSetup(
+        env_id, dict(config.env_kwargs), config.chunk_size, config.execute_steps, config.temporal_ensemble
+    )
 
 
 def _print(options: TrainOptions, message: str) -> None:
@@ -173,7 +178,8 @@ def _callbacks(
     options: TrainOptions, run: Run, setup: EnvSetup, resume_step: int | None
 ) -> tuple[list[BaseCallback], SuccessEvalCallback | None]:
     """Progress bar, evaluation, then checkpoints (a checkpoint at an evaluation step includes that evaluation)."""
-    callbacks: list[BaseCallback] = [TimestepProgressBar(run.config.n_timesteps)] if options.progress else []
+    show_bar = options.progress if options.progress is not None else sys.stderr.isatty()
+    callbacks: list[BaseCallback] = [TimestepProgressBar(run.config.n_timesteps)] if show_bar else []
     eval_callback = None
     if options.eval_freq > 0:
         eval_env = setup.make()

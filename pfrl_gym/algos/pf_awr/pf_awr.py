@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -23,7 +25,7 @@ from pfrl_gym.algos.common import (
     progress_diagnostics,
 )
 from pfrl_gym.algos.policies import ChunkedPolicy
-from pfrl_gym.data.buffer import TupleBatch
+from pfrl_gym.data.buffer import SAMPLE_UNITS, TupleBatch, step_chunks
 from pfrl_gym.data.trajectory import Trajectory
 from pfrl_gym.progress import ProgressField
 from pfrl_gym.wrappers.instruction import flat_observation_dim
@@ -51,8 +53,18 @@ class PFAWR(BaseAlgorithm):
     with those weights made PF-AWR degrade with training (deterministic success 0.70 at
     500 steps, 0.48 at 1000; without them 0.70 and 0.70, BC 0.39 and 0.52).
     ``beta=None`` gives weight 1 to every demonstration: plain behaviour cloning of the
-    whole dataset through the same code path (the field still trains, so a BC checkpoint
-    carries a field too). One ``learn`` timestep is one gradient step.
+    whole dataset (``imitate_failures=False``: of its successes) through the same code path.
+    BC's loss does not read the field, so by default BC trains no field inside its steps and
+    ``final_field_updates`` of it after the last policy step, on the final trunk's features
+    (a BC checkpoint still carries a trained field for PF-GRPO). One ``learn`` timestep is
+    one policy gradient step.
+
+    Imitation as a strong SFT stage needs (issue #15, measured in benchmarks/imitation.md):
+    states standardised by the dataset's statistics inside the policy
+    (:meth:`ChunkedPolicy.fit_data_statistics`, ``normalize``), batches drawn per episode
+    (``imitation_sampling="trajectory"``) so that long failures do not fill them, and, after
+    training, the Gaussian std set to the data's spread around the learned mean
+    (``calibrate_std``) so that sampled rollouts are as noisy as the demonstrations.
 
     Paper: "Progress Field Reinforcement Learning" (PF-RL), Sec. "PF-RL Policy Optimization".
 
@@ -65,13 +77,25 @@ class PFAWR(BaseAlgorithm):
     :param weight_max: clip of the AWR weight (AWR practice; 20).
     :param batch_size: minibatch size of both the field and the policy step.
     :param learning_rate: policy learning rate (or schedule).
-    :param pf_updates_per_step: field updates before each policy step.
+    :param pf_updates_per_step: field updates before each policy step (``None``: 1 for PF-AWR,
+        whose weights read the field, 0 for BC).
+    :param final_field_updates: field updates after the last policy step (``None``: 1000 for
+        BC, 0 for PF-AWR).
+    :param imitation_sampling: what imitation batches are uniform over: ``"trajectory"``
+        (each episode equally) or ``"transition"`` (each step equally); see
+        :meth:`~pfrl_gym.data.TrajectoryBuffer.sample`.
+    :param normalize: fit the policy's input (and Gaussian action) normalisation to the dataset.
+    :param calibrate_std: after ``learn``, set the Gaussian log-std to the spread of the
+        imitated chunks around the mean (:meth:`ChunkedPolicy.calibrate_std`).
+    :param validation_episodes: hold out this many of the imitated demonstrations (the last
+        ones) and log their imitation loss and chunk MSE (``validation/*``) at every diagnostics
+        interval and at the end: a held-out loss to choose the budget by (not saved with the model).
     :param features: ``"policy"`` (trunk readout, stop-gradient) or ``"raw"`` (flat observations).
     :param field_kwargs: :class:`~pfrl_gym.progress.ProgressField` arguments (``hidden_dim``, ``expectile``, ...).
     :param normalize_weights: divide the clipped weights by their batch mean, so the policy's
         effective learning rate matches BC's (the paper uses the raw weights: default off).
-    :param imitate_failures: also imitate failed demonstrations, weighted by their ``A_prog``
-        towards the task prototype (PF-AWR only; BC imitates everything).
+    :param imitate_failures: also imitate failed demonstrations (PF-AWR: weighted by their
+        ``A_prog`` towards the task prototype); ``None``: yes for BC, no for PF-AWR.
     :param max_grad_norm: policy gradient clipping.
     :param diagnostics_interval: gradient steps between VOC diagnostics (``progress/voc_*``).
     :param policy_kwargs: :class:`~pfrl_gym.algos.ChunkedPolicy` arguments.
@@ -89,11 +113,16 @@ class PFAWR(BaseAlgorithm):
         weight_max: float = 20.0,
         batch_size: int = 256,
         learning_rate: float | Schedule = 3e-4,
-        pf_updates_per_step: int = 1,
+        pf_updates_per_step: int | None = None,
+        final_field_updates: int | None = None,
+        imitation_sampling: str = "trajectory",
+        normalize: bool = True,
+        calibrate_std: bool = True,
+        validation_episodes: int = 0,
         features: str = "policy",
         field_kwargs: dict[str, Any] | None = None,
         normalize_weights: bool = False,
-        imitate_failures: bool = False,
+        imitate_failures: bool | None = None,
         max_grad_norm: float = 1.0,
         diagnostics_interval: int = 500,
         policy_kwargs: dict[str, Any] | None = None,
@@ -117,15 +146,29 @@ class PFAWR(BaseAlgorithm):
         )
         if beta is not None and beta <= 0:
             raise ValueError(f"beta must be positive (or None for plain BC), got {beta}")
+        if imitation_sampling not in SAMPLE_UNITS:
+            raise ValueError(f"imitation_sampling must be one of {SAMPLE_UNITS}, got {imitation_sampling!r}")
+        is_bc = beta is None
+        for name, value in (("pf_updates_per_step", pf_updates_per_step), ("final_field_updates", final_field_updates)):
+            if value is not None and (isinstance(value, bool) or int(value) != value or value < 0):
+                raise ValueError(f"{name} must be a non-negative int, got {value!r}")
         self.dataset = dataset
         self.beta = beta
         self.weight_max = weight_max
         self.batch_size = batch_size
-        self.pf_updates_per_step = pf_updates_per_step
+        self.pf_updates_per_step = int((0 if is_bc else 1) if pf_updates_per_step is None else pf_updates_per_step)
+        self.final_field_updates = int((1000 if is_bc else 0) if final_field_updates is None else final_field_updates)
+        self.imitation_sampling = imitation_sampling
+        self.normalize = bool(normalize)
+        self.calibrate_std = bool(calibrate_std)
+        if isinstance(validation_episodes, bool) or int(validation_episodes) != validation_episodes or validation_episodes < 0:
+            raise ValueError(f"validation_episodes must be a non-negative int, got {validation_episodes!r}")
+        self.validation_episodes = int(validation_episodes)
+        self._validation: tuple[np.ndarray, np.ndarray] | None = None
         self.features = features
         self.field_kwargs = dict(field_kwargs or {})
         self.normalize_weights = normalize_weights
-        self.imitate_failures = imitate_failures
+        self.imitate_failures = is_bc if imitate_failures is None else bool(imitate_failures)
         self.max_grad_norm = max_grad_norm
         self.diagnostics_interval = diagnostics_interval
         self.progress_field: ProgressField
@@ -160,9 +203,43 @@ class PFAWR(BaseAlgorithm):
             field_kwargs={k: v for k, v in self.field_kwargs.items() if not k.startswith("_")},
         )
         self.field_kwargs["_action_dim"] = step_action_dim  # lets load() rebuild the field before its state arrives
+        trajectories = self._hold_out(trajectories)
         for trajectory in trajectories:
             self.progress_field.add(as_policy_trajectory(trajectory, self.observation_space))
+        if self.normalize and trajectories:
+            observations, chunks = self.imitated_data()
+            self.policy.fit_data_statistics(observations, chunks)
         self.dataset = None  # now held by the field's buffer (saved with it)
+
+    def _hold_out(self, trajectories: list[Trajectory]) -> list[Trajectory]:
+        """Keep the last ``validation_episodes`` imitated demonstrations apart; the rest train."""
+        if not self.validation_episodes:
+            return trajectories
+        imitated = [i for i, t in enumerate(trajectories) if self.imitate_failures or t.success]
+        if len(imitated) <= self.validation_episodes:
+            raise ValueError(
+                f"validation_episodes={self.validation_episodes} would hold out all {len(imitated)} imitated "
+                "demonstrations: lower it or give more demonstrations"
+            )
+        held = set(imitated[-self.validation_episodes :])
+        flat = [as_policy_trajectory(trajectories[i], self.observation_space) for i in sorted(held)]
+        self._validation = (
+            np.concatenate([t.observations[:-1] for t in flat]),
+            np.concatenate([step_chunks(t.actions, self.chunk_size) for t in flat]),
+        )
+        return [t for i, t in enumerate(trajectories) if i not in held]
+
+    def validation_metrics(self) -> dict[str, float]:
+        """Imitation loss and chunk MSE of the deterministic policy on the held-out demonstrations."""
+        if self._validation is None:
+            return {}
+        observations, chunks = self._validation
+        with th.no_grad():
+            targets = th.as_tensor(chunks, device=self.device)
+            loss = self.policy.imitation_loss(observations, targets).mean()
+            predicted, _, _ = self.policy.forward(observations, deterministic=True)
+            mse = (predicted - targets).pow(2).mean()
+        return {"validation/imitation_loss": float(loss), "validation/action_mse": float(mse)}
 
     @property
     def encoder(self):
@@ -170,6 +247,21 @@ class PFAWR(BaseAlgorithm):
         return self.policy.flat_encoder if self.features == "policy" else RawFeatures(self.observation_space)
 
     # ----------------------------------------------------------------- training
+    def sample_imitation_batch(self, batch_size: int) -> TupleBatch:
+        """Samples to imitate: per ``imitation_sampling``, from successes only unless ``imitate_failures``."""
+        field = self.progress_field
+        if field.buffer is None or len(field.buffer) == 0:
+            raise ValueError("PFAWR has no data to imitate: give it a dataset")
+        return field.buffer.sample(
+            batch_size, field.rng, per=self.imitation_sampling, successes_only=not self.imitate_failures
+        )
+
+    def imitated_data(self, max_samples: int = 20_000) -> tuple[np.ndarray, np.ndarray]:
+        """``(flat observations, action chunks)`` of up to ``max_samples`` imitated steps (all, if fewer)."""
+        buffer = self.progress_field.buffer
+        batch = buffer.sample(max_samples, np.random.default_rng(0), successes_only=not self.imitate_failures)
+        return buffer.observations[batch.t], buffer.action_chunks(batch)
+
     def train_step(self) -> dict[str, float]:
         """PF updates then one weighted imitation step (eq. pf_loss, eq. offline_awbc)."""
         field = self.progress_field
@@ -177,7 +269,7 @@ class PFAWR(BaseAlgorithm):
         pf_metrics: dict[str, float] = {}
         for _ in range(self.pf_updates_per_step):
             pf_metrics = field.update(self.batch_size, self.encoder)
-        batch = field.sample(self.batch_size)
+        batch = self.sample_imitation_batch(self.batch_size)
         observations = th.as_tensor(field.buffer.observations[batch.t], device=self.device)
         chunks = th.as_tensor(field.buffer.action_chunks(batch), device=self.device)
         losses = self.policy.imitation_loss(observations, chunks)
@@ -200,12 +292,12 @@ class PFAWR(BaseAlgorithm):
         imitated mean with ``normalize_weights``. The loss averages over the imitated samples.
         """
         imitated = th.ones(len(batch.t), dtype=th.bool, device=self.device)
-        weights = th.ones(len(batch.t), device=self.device)
+        if not self.imitate_failures:
+            imitated = th.as_tensor(batch.success, device=self.device)
+        weights = imitated.float()
         metrics: dict[str, float] = {}
         if self.beta is None:
             return weights, imitated, metrics
-        if not self.imitate_failures:
-            imitated = th.as_tensor(batch.success, device=self.device)
         advantages = self.progress_field.batch_advantages(batch, self.encoder).to(self.device)
         raw = th.exp(advantages / self.beta)
         weights = raw.clamp(max=self.weight_max) * imitated
@@ -233,28 +325,64 @@ class PFAWR(BaseAlgorithm):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> PFAWR:
-        """Run ``total_timesteps`` gradient steps (callbacks are called after each)."""
+        """Run ``total_timesteps`` gradient steps (callbacks are called after each).
+
+        The last step also runs :meth:`finish_training` before its callbacks, so an evaluation
+        or checkpoint at the final step sees the finished model; a run stopped early by a
+        callback finishes after the loop.
+        """
         total_timesteps, callback = self._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         callback.on_training_start(locals(), globals())
+        finished = False
         while self.num_timesteps < total_timesteps:
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
             metrics = self.train_step()
             self.num_timesteps += 1
             self._n_updates += 1
-            if not self._on_step(callback):
+            last = self.num_timesteps >= total_timesteps
+            if last:
+                metrics.update(self.finish_training())
+                finished = True
+            if not self._on_step(callback, metrics):
                 break
-            if self.diagnostics_interval and self.num_timesteps % self.diagnostics_interval == 0:
-                metrics.update(self.diagnostics())
-            if log_interval and self.num_timesteps % log_interval == 0:
+            if self.diagnostics_interval and (self.num_timesteps % self.diagnostics_interval == 0 or last):
+                metrics.update(self.validation_metrics())
+                if self.progress_field.num_updates:
+                    metrics.update(self.diagnostics())
+            if log_interval and (self.num_timesteps % log_interval == 0 or last):
                 self._log(metrics)
+        if not finished:
+            final = self.finish_training()
+            if final:
+                self._log(final)
         callback.on_training_end()
         return self
 
-    def _on_step(self, callback: BaseCallback) -> bool:
-        callback.update_locals(locals())
+    def finish_training(self) -> dict[str, float]:
+        """After the last policy step: ``final_field_updates`` of the field, then the std calibration.
+
+        Both come before the callbacks' ``on_training_end`` (the final evaluation and save).
+        """
+        metrics: dict[str, float] = {}
+        start = time.perf_counter()
+        for _ in range(self.final_field_updates):
+            metrics = {f"progress/{k}": v for k, v in self.progress_field.update(self.batch_size, self.encoder).items()}
+        if self.final_field_updates:
+            metrics["time/final_field_updates_s"] = time.perf_counter() - start
+            if self.verbose >= 1:
+                print(f"trained the progress field for {self.final_field_updates} updates ({metrics['time/final_field_updates_s']:.0f} s)")
+        if self.calibrate_std:
+            self.policy.calibrate_std(*self.imitated_data())
+        std = self.policy.action_std()
+        if std is not None:
+            metrics["train/action_std"] = float(std.mean())
+        return metrics
+
+    def _on_step(self, callback: BaseCallback, metrics: dict[str, float] | None = None) -> bool:
+        callback.update_locals({"self": self, "metrics": metrics or {}})
         return callback.on_step()
 
     def diagnostics(self, max_trajectories: int = 32) -> dict[str, float]:
@@ -273,7 +401,7 @@ class PFAWR(BaseAlgorithm):
 
     # -------------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "progress_field", "dataset"]
+        return [*super()._excluded_save_params(), "progress_field", "dataset", "_validation"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "progress_field"], []

@@ -1,0 +1,302 @@
+"""The SFT stage against a plain reference learner (issue #15): writes benchmarks/imitation.md.
+
+    python benchmarks/bench_imitation.py [--jobs 2] [--groups mw10 mw50 mt10 aloha50] [--seeds 0 1 2]
+
+Every arm learns from the same scripted-expert demonstrations (reset seeds from 1000, Gaussian
+action noise, so part of them fail):
+
+- ``bc``: ``pfrl-zoo train --algo bc`` with the zoo config's defaults (zoo_configs/bc.yml);
+- ``bc_success``: the same, imitating the successful demonstrations only (``imitate_failures: false``);
+- ``pf_awr``: ``pfrl-zoo train --algo pf_awr`` with its defaults (zoo_configs/pf_awr.yml);
+- ``reference``: benchmarks/reference_bc.py, a 40-line MLP learner outside the library.
+
+Each is evaluated deterministically and (the library's Gaussian policies) with sampled actions on
+each Meta-World variation once (MT10: each of its 500 task variations), 50 seeded episodes on
+ALOHA. Training seconds are the wall time of the training call (demo loading, model set-up and
+saving included) with one torch thread. Finished runs are kept as JSON records in
+benchmarks/imitation/records and reused; ``--force`` retrains them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+import time
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import BENCHMARK_DIR, write_report  # noqa: E402
+
+RECORDS = BENCHMARK_DIR / "imitation" / "records"
+CACHE = BENCHMARK_DIR / ".cache" / "imitation"
+DEMO_SEED = 1000
+ARMS = ("bc", "bc_success", "pf_awr", "reference")
+ARM_LABELS = {"bc": "BC", "bc_success": "BC (successes only)", "pf_awr": "PF-AWR", "reference": "reference MLP"}
+MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """One group's demonstrations of one env id."""
+
+    group: str
+    env_id: str
+    demos: int
+    noise: float
+    eval_episodes: int | None  # None: each Meta-World variation once
+
+    @property
+    def key(self) -> str:
+        return f"{self.env_id.replace('/', '-')}_{self.demos}x{self.noise}"
+
+
+GROUPS: dict[str, list[Dataset]] = {
+    "mw10": [Dataset("mw10", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None) for t in MW_DEV],
+    "mw50": [Dataset("mw50", f"pfrl_gym/MetaWorld-{t}-v3", 50, 0.3, None) for t in MW_DEV],
+    "mt10": [Dataset("mt10", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None)],
+    "aloha50": [
+        Dataset("aloha50", "pfrl_gym/AlohaTransferCube-v0", 50, 0.3, 50),
+        # insertion's expert fails every time from noise 0.2 on (zoo_configs/benchmarks.yml, aloha suite)
+        Dataset("aloha50", "pfrl_gym/AlohaInsertion-v0", 50, 0.14, 50),
+    ],
+}
+GROUP_TITLES = {
+    "mw10": "Meta-World mw-dev tasks, 10 demonstrations (noise 0.3)",
+    "mw50": "Meta-World mw-dev tasks, 50 demonstrations (noise 0.3)",
+    "mt10": "Meta-World MT10, one policy, 100 demonstrations (10 per task, noise 0.3)",
+    "aloha50": "ALOHA bimanual, 50 demonstrations (transfer-cube noise 0.3, insertion 0.14)",
+}
+
+
+def record_path(dataset: Dataset, arm: str, seed: int) -> Path:
+    return RECORDS / dataset.group / dataset.key / f"{arm}_seed{seed}.json"
+
+
+def demo_path(dataset: Dataset) -> Path:
+    return CACHE / "demos" / dataset.key
+
+
+def collect(dataset: Dataset) -> str:
+    """The group's demonstrations (collected once into the cache)."""
+    from pfrl_gym.data import collect_demos
+
+    path = demo_path(dataset)
+    if not (path / "data").exists():
+        collect_demos(dataset.env_id, dataset.demos, dataset.noise, seed=DEMO_SEED, path=path, overwrite=True)
+    return str(path)
+
+
+def _success_by_task(result) -> dict[str, float]:
+    return result.task_success_rates() if result.tasks is not None else {}
+
+
+def run_library_arm(dataset: Dataset, arm: str, seed: int) -> dict:
+    """Train one pfrl-zoo run and evaluate it deterministically and sampled."""
+    import torch as th
+
+    from pfrl_gym.zoo.envs import evaluation_seeds
+    from pfrl_gym.zoo.evaluation import evaluate
+    from pfrl_gym.zoo.runs import TrainOptions
+    from pfrl_gym.zoo.train import env_setup, train
+
+    th.set_num_threads(1)
+    algo = "pf_awr" if arm == "pf_awr" else "bc"
+    hyperparams = {"imitate_failures": False} if arm == "bc_success" else {}
+    options = TrainOptions(
+        algo=algo,
+        env_id=dataset.env_id,
+        log_folder=str(CACHE / "runs" / dataset.group / dataset.key / arm),
+        seed=seed,
+        eval_freq=-1,
+        hyperparams=hyperparams,
+        dataset=demo_path(dataset).as_posix(),
+        progress=False,
+        verbose=0,
+    )
+    start = time.perf_counter()
+    result = train(options)
+    seconds = time.perf_counter() - start
+    from pfrl_gym.zoo.algos import get_algo
+
+    env = env_setup(get_algo(algo), dataset.env_id, result.run.config).make()
+    seeds = evaluation_seeds(env, dataset.eval_episodes)
+    deterministic = evaluate(result.model, env, seeds, deterministic=True)
+    sampled = evaluate(result.model, env, seeds, deterministic=False)
+    env.close()
+    std = result.model.policy.action_std()
+    return {
+        "deterministic": deterministic.success_rate,
+        "sampled": sampled.success_rate,
+        "deterministic_per_task": _success_by_task(deterministic),
+        "sampled_per_task": _success_by_task(sampled),
+        "train_seconds": seconds,
+        "gradient_steps": int(result.model.num_timesteps),
+        "action_std": None if std is None else float(std.mean()),
+        "episodes": len(seeds),
+    }
+
+
+def run_reference_arm(dataset: Dataset, seed: int) -> dict:
+    import gymnasium as gym
+    import torch as th
+
+    from pfrl_gym.data import load_demos
+    from pfrl_gym.zoo.envs import evaluation_seeds
+    from reference_bc import evaluate_reference, train_reference
+
+    th.set_num_threads(1)
+    start = time.perf_counter()
+    policy = train_reference(load_demos(demo_path(dataset)), chunk_size=5, steps=5000, seed=seed)
+    seconds = time.perf_counter() - start
+    probe = gym.make(dataset.env_id)
+    seeds = evaluation_seeds(probe, dataset.eval_episodes)
+    probe.close()
+    success, tasks = evaluate_reference(policy, dataset.env_id, seeds)
+    per_task = {}
+    if len(set(tasks)) > 1:
+        per_task = {task: float(np.mean(success[np.asarray(tasks) == task])) for task in sorted(set(tasks))}
+    return {
+        "deterministic": float(success.mean()),
+        "sampled": None,
+        "deterministic_per_task": per_task,
+        "sampled_per_task": {},
+        "train_seconds": seconds,
+        "gradient_steps": 5000,
+        "action_std": None,
+        "episodes": len(seeds),
+    }
+
+
+def run_one(dataset: Dataset, arm: str, seed: int) -> Path:
+    from pfrl_gym.zoo.provenance import git_commit
+
+    collect(dataset)
+    record = run_reference_arm(dataset, seed) if arm == "reference" else run_library_arm(dataset, arm, seed)
+    record.update({"dataset": asdict(dataset), "arm": arm, "seed": seed, "commit": git_commit(BENCHMARK_DIR)})
+    path = record_path(dataset, arm, seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=1))
+    return path
+
+
+# ------------------------------------------------------------------------------------------ report
+
+
+def _load(group: str) -> dict[tuple[str, str], list[dict]]:
+    records: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for path in sorted((RECORDS / group).glob("*/*.json")):
+        record = json.loads(path.read_text())
+        records[(record["dataset"]["env_id"], record["arm"])].append(record)
+    return records
+
+
+def _cell(values: list[float | None]) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "—"
+    return f"{np.mean(values):.2f} ± {np.std(values):.2f}" if len(values) > 1 else f"{values[0]:.2f}"
+
+
+def _short(env_id: str) -> str:
+    return env_id.split("/")[-1].removeprefix("MetaWorld-").removesuffix("-v3").removesuffix("-v0")
+
+
+def group_table(group: str) -> str:
+    records = _load(group)
+    if not records:
+        return ""
+    envs = [d.env_id for d in GROUPS[group] if any((d.env_id, arm) in records for arm in ARMS)]
+    lines = [
+        f"### {GROUP_TITLES[group]}",
+        "",
+        "Success, mean ± std over seeds (n = seeds): deterministic / sampled; training seconds.",
+        "",
+        "| task | " + " | ".join(ARM_LABELS[a] for a in ARMS) + " |",
+        "|---|" + "---|" * len(ARMS),
+    ]
+    means: dict[str, list[float]] = defaultdict(list)
+    for env_id in envs:
+        cells = []
+        for arm in ARMS:
+            runs = records.get((env_id, arm), [])
+            if not runs:
+                cells.append("—")
+                continue
+            det = [r["deterministic"] for r in runs]
+            means[arm].append(float(np.mean(det)))
+            sampled = "" if runs[0]["sampled"] is None else f" / {_cell([r['sampled'] for r in runs])}"
+            seconds = np.mean([r["train_seconds"] for r in runs])
+            cells.append(f"**{_cell(det)}**{sampled} (n={len(runs)}; {seconds:.0f} s)")
+        lines.append(f"| {_short(env_id)} | " + " | ".join(cells) + " |")
+    if len(envs) > 1:
+        lines.append("| **mean** | " + " | ".join(f"**{np.mean(means[a]):.2f}**" if means[a] else "—" for a in ARMS) + " |")
+    per_task = _per_task_table(records, envs)
+    return "\n".join(lines) + ("\n\n" + per_task if per_task else "")
+
+
+def _per_task_table(records: dict[tuple[str, str], list[dict]], envs: list[str]) -> str:
+    """Deterministic success per task of a multi-task env."""
+    rows = []
+    for env_id in envs:
+        tasks = sorted({t for arm in ARMS for r in records.get((env_id, arm), []) for t in r["deterministic_per_task"]})
+        if not tasks:
+            continue
+        rows += [f"Per task ({_short(env_id)}, deterministic, mean over seeds):", ""]
+        rows += ["| task | " + " | ".join(ARM_LABELS[a] for a in ARMS) + " |", "|---|" + "---|" * len(ARMS)]
+        for task in tasks:
+            cells = []
+            for arm in ARMS:
+                values = [r["deterministic_per_task"].get(task) for r in records.get((env_id, arm), [])]
+                cells.append(_cell(values))
+            rows.append(f"| {task} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def write(groups: list[str], seeds: list[int], jobs: int) -> None:
+    tables = [table for group in GROUPS if (table := group_table(group))]
+    body = __doc__.split("\n\n", 2)[2].strip() + "\n\n" + "\n\n".join(tables)
+    body += f"\n\nThis run: groups {' '.join(groups)}, seeds {' '.join(map(str, seeds))}, {jobs} runs at a time."
+    write_report("imitation.md", "Imitation (SFT): the library's BC and PF-AWR against a plain reference learner", body)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--groups", nargs="+", default=list(GROUPS), choices=list(GROUPS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
+    parser.add_argument("--force", action="store_true", help="retrain runs that have a record")
+    parser.add_argument("--report-only", action="store_true")
+    args = parser.parse_args()
+    if not args.report_only:
+        datasets = [d for g in args.groups for d in GROUPS[g]]
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
+            for future in as_completed([pool.submit(collect, d) for d in datasets]):
+                print("demos:", future.result(), flush=True)
+            todo = [
+                (d, arm, seed)
+                for d in datasets
+                for seed in args.seeds
+                for arm in args.arms
+                if args.force or not record_path(d, arm, seed).exists()
+            ]
+            futures = {pool.submit(run_one, *job): job for job in todo}
+            for future in as_completed(futures):
+                dataset, arm, seed = futures[future]
+                try:
+                    print("done:", future.result(), flush=True)
+                except Exception as error:  # a failed run is reported, the others go on
+                    print(f"FAILED {dataset.key} {arm} seed {seed}: {error!r}", flush=True)
+    write(args.groups, args.seeds, args.jobs)
+
+
+if __name__ == "__main__":
+    main()
