@@ -43,6 +43,8 @@ def weak_bc(point_reach_demos, tmp_path_factory) -> str:
         learning_rate=1e-3,
         policy_kwargs=dict(trunk="mlp", d_model=16, mlp_hidden=(64, 64)),
         field_kwargs=dict(hidden_dim=32),
+        pf_updates_per_step=1,  # the field trains beside the policy, one update per BC step
+        final_field_updates=0,
         seed=0,
     )
     path = tmp_path_factory.mktemp("bc") / "bc.zip"
@@ -277,3 +279,65 @@ def test_pf_grpo_raises_success_from_weak_bc(point_reach_demos, tmp_path):
     assert after[0] > before[0] + 0.1, (before, after)
     assert after[1] >= before[1], (before, after)
     assert np.mean(rollout[-4:]) > np.mean(rollout[:2]) + 0.05, rollout
+
+
+# --- guards of the update (issue #16) ------------------------------------------------------------------
+
+
+def test_target_kl_stops_the_epochs_early(weak_bc):
+    episodes, stats, advantages, _ = quick_model(weak_bc).collect_and_score()
+    free = quick_model(weak_bc, n_epochs=6, learning_rate=3e-3).train(episodes, advantages, stats)
+    guarded = quick_model(weak_bc, n_epochs=6, learning_rate=3e-3, target_kl=1e-4).train(episodes, advantages, stats)
+    assert free["train/epochs"] == 6 and free["train/early_stopped"] == 0.0
+    assert guarded["train/early_stopped"] == 1.0 and guarded["train/epochs"] < 6
+    assert guarded["train/n_updates"] < free["train/n_updates"]
+
+
+def test_dual_clip_bounds_the_loss_of_a_huge_ratio_with_a_negative_advantage():
+    from pfrl_gym.algos.pf_grpo import clipped_surrogate
+
+    ratio = torch.tensor([1e6, 1e6, 0.5, 1.1])
+    advantage = torch.tensor([-2.0, 1.0, -2.0, 1.0])
+    plain = clipped_surrogate(ratio, advantage, 0.2, 0.28)
+    dual = clipped_surrogate(ratio, advantage, 0.2, 0.28, dual_clip=3.0)
+    assert plain[0] == -2e6  # unbounded without the dual clip
+    assert dual[0] == -6.0  # c * A
+    torch.testing.assert_close(dual[1:], plain[1:])  # positive advantages and small ratios are unchanged
+    assert dual[1] == pytest.approx(1.28)
+
+
+def test_progress_options_give_their_documented_statistics():
+    from pfrl_gym.algos.pf_grpo import shape_progress_advantages
+
+    progress = [np.array([-1.0, -3.0, 1.0]), np.array([-1.0, 0.0]), np.array([5.0, -2.0, -2.0, 3.0]), np.array([0.5])]
+    groups = [0, 0, 1, 1]
+    raw = shape_progress_advantages(progress, groups)
+    for got, want in zip(raw, progress, strict=True):
+        np.testing.assert_allclose(got, want)  # the paper's A_prog, untouched
+    centred = shape_progress_advantages(progress, groups, baseline="group")
+    for group in (0, 1):
+        pooled = np.concatenate([centred[i] for i in range(4) if groups[i] == group])
+        assert abs(pooled.mean()) < 1e-6
+    normalised = shape_progress_advantages(progress, groups, baseline="group", scaling="std")
+    for group in (0, 1):
+        pooled = np.concatenate([normalised[i] for i in range(4) if groups[i] == group])
+        assert abs(pooled.mean()) < 1e-6 and pooled.std() == pytest.approx(1.0, rel=1e-4)
+    whole = np.concatenate(shape_progress_advantages(progress, groups, baseline="iteration", scaling="std"))
+    assert abs(whole.mean()) < 1e-6 and whole.std() == pytest.approx(1.0, rel=1e-4)
+    clipped = np.concatenate(shape_progress_advantages(progress, groups, clip=1.5))
+    assert clipped.max() == 1.5 and clipped.min() == -1.5
+    with pytest.raises(ValueError, match="baseline"):
+        shape_progress_advantages(progress, groups, baseline="batch")
+
+
+def test_episode_aggregation_weighs_every_rollout_the_same(weak_bc):
+    model = quick_model(weak_bc, loss_aggregation="episode", skip_uniform_groups=True)
+    episodes, stats, _, _ = model.collect_and_score()
+    weights = model.sample_weights(episodes, stats)
+    lengths = [e.num_steps for e in episodes]
+    per_episode = np.add.reduceat(weights, np.cumsum([0, *lengths[:-1]]))
+    mixed = [bool(stats.successes[e.group].any() and not stats.successes[e.group].all()) for e in episodes]
+    kept = per_episode[np.array(mixed)]
+    assert len(kept) and np.allclose(kept, kept[0], rtol=1e-5)  # each kept episode weighs the same
+    assert np.all(per_episode[~np.array(mixed)] == 0)  # uniform groups are skipped
+    assert weights[weights > 0].mean() == pytest.approx(1.0, rel=1e-5)

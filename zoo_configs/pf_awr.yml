@@ -2,7 +2,8 @@
 # demonstrations with the Progress Field (METHOD.md, eq. offline_awbc).
 # Keys: any argument of PFAWR (beta, weight_max, batch_size, learning_rate, pf_updates_per_step,
 # features, field_kwargs, policy_kwargs, ...) plus the zoo keys
-#   n_timesteps  gradient steps (one PF update block + one weighted imitation step each)
+#   n_timesteps  policy gradient steps (BC: the field trains after them, final_field_updates;
+#                PF-AWR: pf_updates_per_step field updates before each)
 #   chunk_size   H, env steps per action chunk (the CLI wraps the env in ActionChunkWrapper)
 #   n_demos      scripted-expert episodes collected into the run when neither --dataset nor --demos is given
 #   demo_noise   their Gaussian action-noise std (noisy demos give the field failures to learn from)
@@ -19,7 +20,7 @@ default:
   weight_max: 5.0
   batch_size: 256
   learning_rate: !!float 3e-4
-  policy_kwargs: {trunk: mlp}
+  policy_kwargs: {trunk: mlp, mlp_hidden: [512, 512]}
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/PointReach-v0:
@@ -32,7 +33,7 @@ pfrl_gym/PointReach-v0:
   weight_max: 20.0
   batch_size: 256
   learning_rate: !!float 3e-4
-  policy_kwargs: {trunk: mlp}
+  policy_kwargs: {trunk: mlp, mlp_hidden: [512, 512]}
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
@@ -45,7 +46,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   weight_max: 5.0
   batch_size: 256
   learning_rate: !!float 3e-4
-  policy_kwargs: {trunk: mlp}
+  policy_kwargs: {trunk: mlp, mlp_hidden: [512, 512]}
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-push-v3: *metaworld
@@ -60,4 +61,5 @@ pfrl_gym/MetaWorld-window-close-v3: *metaworld
 
 pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: one policy and one field (a prototype per task) on all ten tasks
   <<: *metaworld
+  n_timesteps: 10000     # ten tasks' data: about as many epochs as 3000 steps give one task
   n_demos: 500           # 50 per task (consecutive seeds cycle through the tasks)

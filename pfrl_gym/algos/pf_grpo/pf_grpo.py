@@ -28,7 +28,25 @@ from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField, advantages_from_values
 
-__all__ = ["PFGRPO", "grpo_advantages"]
+__all__ = [
+    "LOSS_AGGREGATIONS",
+    "PROGRESS_BASELINES",
+    "PROGRESS_SCALINGS",
+    "PFGRPO",
+    "clipped_surrogate",
+    "grpo_advantages",
+    "shape_progress_advantages",
+]
+
+#: what is subtracted from ``A_prog`` before it joins ``A_GRPO``: nothing (the paper), the mean over
+#: the chunks of each group (all of a group's rollouts share their start), or over the whole iteration
+PROGRESS_BASELINES = ("none", "group", "iteration")
+#: how ``A_prog`` is scaled after the baseline: not at all (the paper), or to unit std (over the same
+#: chunks as the baseline; over the iteration when the baseline is ``none``)
+PROGRESS_SCALINGS = ("none", "std")
+#: how the surrogate is averaged: over chunks (every decision counts once, DAPO's token-level mean),
+#: or per episode first (every rollout counts once whatever its length, GRPO's sequence mean)
+LOSS_AGGREGATIONS = ("chunk", "episode")
 
 
 def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -41,6 +59,69 @@ def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
     std = rewards.std(axis=1, keepdims=True)
     advantages = (rewards - mean) / (std + eps)
     return np.where(std > 0, advantages, 0.0).astype(np.float32)
+
+
+def shape_progress_advantages(
+    progress: Sequence[np.ndarray],
+    groups: Sequence[int],
+    baseline: str = "none",
+    scaling: str = "none",
+    clip: float | None = None,
+    eps: float = 1e-6,
+) -> list[np.ndarray]:
+    """Per-chunk ``A_prog`` of each episode after a baseline, a scaling and a clip.
+
+    ``A_prog = -1 + V_bar(o_{t+}) - V_bar(o_t)`` (eq. progress_advantage) has a mean near -1 and a
+    per-chunk std of 2-6 on Meta-World (issue #16): added raw to ``A_GRPO`` (about +-1 per group)
+    it pushes every sampled chunk down and drowns the group signal. ``baseline="group"`` subtracts
+    the mean over each group's chunks, so within a group only the relative progress of its
+    rollouts remains (as ``A_GRPO`` is relative within the group); ``scaling="std"`` then divides by
+    their std; ``clip`` bounds the result to ``[-clip, clip]``. The defaults leave ``A_prog`` as the
+    paper adds it.
+
+    :param progress: ``A_prog`` per episode, each ``(T_i,)``.
+    :param groups: the group index of each episode.
+    """
+    if baseline not in PROGRESS_BASELINES:
+        raise ValueError(f"progress baseline must be one of {PROGRESS_BASELINES}, got {baseline!r}")
+    if scaling not in PROGRESS_SCALINGS:
+        raise ValueError(f"progress scaling must be one of {PROGRESS_SCALINGS}, got {scaling!r}")
+    if clip is not None and not clip > 0:
+        raise ValueError(f"progress clip must be positive (or None), got {clip!r}")
+    groups = np.asarray(groups)
+    if len(groups) != len(progress):
+        raise ValueError(f"{len(progress)} episodes but {len(groups)} group indices")
+    shaped = [np.asarray(p, dtype=np.float64).copy() for p in progress]
+    if baseline == "group":
+        pools = [np.flatnonzero(groups == g) for g in np.unique(groups)]
+    else:
+        pools = [np.arange(len(shaped))]
+    for pool in pools:
+        if len(pool) == 0 or sum(shaped[i].size for i in pool) == 0:
+            continue
+        values = np.concatenate([shaped[i] for i in pool])
+        centre = values.mean() if baseline != "none" else 0.0
+        scale = values.std() + eps if scaling == "std" else 1.0
+        for i in pool:
+            shaped[i] = (shaped[i] - centre) / scale
+    if clip is not None:
+        shaped = [np.clip(p, -clip, clip) for p in shaped]
+    return [p.astype(np.float32) for p in shaped]
+
+
+def clipped_surrogate(
+    ratio: th.Tensor, advantage: th.Tensor, clip_low: float, clip_high: float, dual_clip: float | None = None
+) -> th.Tensor:
+    """Per-sample clipped surrogate of eq. grpo (to maximise), with an optional dual clip.
+
+    ``min(r A, clip(r, 1 - eps_low, 1 + eps_high) A)``; with ``dual_clip = c > 1``, samples with
+    ``A < 0`` take ``max(that, c A)`` (Ye et al. 2020, dual-clip PPO): without it a chunk whose
+    ratio has grown large under a negative advantage contributes ``r A``, unbounded in ``r``.
+    """
+    surrogate = th.min(ratio * advantage, th.clamp(ratio, 1 - clip_low, 1 + clip_high) * advantage)
+    if dual_clip is not None:
+        surrogate = th.where(advantage < 0, th.max(surrogate, dual_clip * advantage), surrogate)
+    return surrogate
 
 
 class PFGRPO(IterationLearner):
@@ -84,6 +165,17 @@ class PFGRPO(IterationLearner):
     :param clip_range_low: ``epsilon_low`` (ratio floor ``1 - epsilon_low``).
     :param clip_range_high: ``epsilon_high`` (ratio ceiling ``1 + epsilon_high``; RLinf uses 0.28).
     :param max_grad_norm: gradient clipping.
+    :param target_kl: stop the epochs of an iteration once a minibatch's approx KL to the rollout
+        policy exceeds ``1.5 * target_kl`` (SB3 PPO's rule; ``None``: never).
+    :param dual_clip: ``c > 1`` of dual-clip PPO for ``A < 0`` (:func:`clipped_surrogate`; ``None``: off).
+    :param progress_baseline: ``A_prog`` baseline, one of :data:`PROGRESS_BASELINES`
+        (:func:`shape_progress_advantages`).
+    :param progress_scaling: ``A_prog`` scaling, one of :data:`PROGRESS_SCALINGS`.
+    :param progress_clip: bound of ``|A_prog|`` after baseline and scaling (``None``: none).
+    :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
+    :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
+        the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
+        so only ``A_prog`` would move them.
     :param kl_coef: weight of a KL penalty to the starting policy (0: none).
     :param ent_coef: entropy bonus (0: none).
     :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
@@ -118,6 +210,13 @@ class PFGRPO(IterationLearner):
         clip_range_low: float = 0.2,
         clip_range_high: float = 0.28,
         max_grad_norm: float = 1.0,
+        target_kl: float | None = None,
+        dual_clip: float | None = None,
+        progress_baseline: str = "none",
+        progress_scaling: str = "none",
+        progress_clip: float | None = None,
+        loss_aggregation: str = "chunk",
+        skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
         ent_coef: float = 0.0,
         temperature: float = 1.0,
@@ -147,6 +246,17 @@ class PFGRPO(IterationLearner):
         )
         if not use_grpo_advantage and lambda_prog == 0:
             raise ValueError("use_grpo_advantage=False with lambda_prog=0 leaves no advantage to learn from")
+        if target_kl is not None and not target_kl > 0:
+            raise ValueError(f"target_kl must be positive (or None), got {target_kl!r}")
+        if dual_clip is not None and not dual_clip > 1:
+            raise ValueError(f"dual_clip must be > 1 (or None), got {dual_clip!r}")
+        if loss_aggregation not in LOSS_AGGREGATIONS:
+            raise ValueError(f"loss_aggregation must be one of {LOSS_AGGREGATIONS}, got {loss_aggregation!r}")
+        shape_progress_advantages([], [], progress_baseline, progress_scaling, progress_clip)  # checks the options
+        self.target_kl, self.dual_clip = target_kl, dual_clip
+        self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
+        self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
+        self.skip_uniform_groups = bool(skip_uniform_groups)
         self.env_spec = env if not isinstance(env, GroupRolloutEnv) else None
         self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
         self.n_groups, self.group_size, self.chunk_size = n_groups, group_size, chunk_size
@@ -275,7 +385,12 @@ class PFGRPO(IterationLearner):
                 score_encoder = None if cached else self._encoder()
                 values = self.progress_field.trajectory_values(scored, score_encoder)
                 if self.lambda_prog:
-                    progress = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
+                    raw = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
+                    metrics.update(_statistics("progress/raw_advantage", raw))
+                    progress = shape_progress_advantages(
+                        raw, [e.group for e in episodes], self.progress_baseline, self.progress_scaling,
+                        self.progress_clip,
+                    )  # fmt: skip
             with _timed(metrics, "diagnostics"):
                 if progress is not None:
                     metrics.update(self._progress_metrics(episodes, progress))
@@ -313,31 +428,67 @@ class PFGRPO(IterationLearner):
         }
 
     # ------------------------------------------------------------------ update
-    def train(self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray]) -> dict[str, float]:
-        """Clipped-surrogate epochs on the decision steps of one iteration (eq. grpo)."""
+    def sample_weights(self, episodes: Sequence[GroupEpisode], stats: RolloutStats | None = None) -> np.ndarray:
+        """Per-chunk weights of the surrogate's mean: :data:`LOSS_AGGREGATIONS`, uniform groups skipped.
+
+        ``"chunk"`` gives every chunk weight 1; ``"episode"`` gives episode ``i`` weight
+        ``mean(T) / T_i`` per chunk, so each episode's chunks together weigh the same. With
+        ``skip_uniform_groups``, chunks of groups without a success/failure split weigh 0. The
+        weights average 1 over the kept chunks.
+        """
+        lengths = np.array([e.num_steps for e in episodes], dtype=np.float64)
+        keep = np.ones(len(episodes), dtype=bool)
+        if self.skip_uniform_groups and stats is not None:
+            successes = np.asarray(stats.successes, dtype=bool)
+            mixed = successes.any(axis=1) & ~successes.all(axis=1)
+            keep = mixed[[e.group for e in episodes]]
+        per_chunk = np.ones(len(episodes)) if self.loss_aggregation == "chunk" else 1.0 / np.maximum(lengths, 1)
+        per_chunk = per_chunk * keep
+        weights = np.repeat(per_chunk, lengths.astype(np.int64))
+        total = weights.sum()
+        return (weights * (np.count_nonzero(weights) / total) if total > 0 else weights).astype(np.float32)
+
+    def train(
+        self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray], stats: RolloutStats | None = None
+    ) -> dict[str, float]:
+        """Clipped-surrogate epochs on the decision steps of one iteration (eq. grpo).
+
+        Guards: ``dual_clip`` bounds the loss of negative advantages, ``target_kl`` stops the
+        epochs early, ``sample_weights`` sets the aggregation and skips uniform groups.
+        """
         self.policy.set_training_mode(True)
         update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
         device = self.device
-        observations = th.as_tensor(np.concatenate([e.observations[:-1] for e in episodes]), device=device)
-        actions = th.as_tensor(np.concatenate([e.actions for e in episodes]), device=device)
-        old_log_probs = th.as_tensor(np.concatenate([e.log_probs for e in episodes]), device=device)
-        advantage = th.as_tensor(np.concatenate(advantages), device=device)
+        weights_np = self.sample_weights(episodes, stats)
+        kept = np.flatnonzero(weights_np > 0)
+        metrics = {"train/kept_fraction": float(len(kept) / max(len(weights_np), 1))}
+        if len(kept) == 0:  # nothing to learn from this iteration (every group uniform and skipped)
+            return {**metrics, "train/n_updates": float(self._n_updates), "train/epochs": 0.0}
+        observations = th.as_tensor(np.concatenate([e.observations[:-1] for e in episodes])[kept], device=device)
+        actions = th.as_tensor(np.concatenate([e.actions for e in episodes])[kept], device=device)
+        old_log_probs = th.as_tensor(np.concatenate([e.log_probs for e in episodes])[kept], device=device)
+        advantage = th.as_tensor(np.concatenate(advantages)[kept], device=device)
+        weights = th.as_tensor(weights_np[kept], device=device)
         reference_log_probs = None
         if self.kl_coef > 0:
             with th.no_grad():
                 reference_log_probs = self.reference_policy.evaluate_actions(observations, actions, self.temperature)[0]
         losses, kls, clipped, entropies = [], [], [], []
-        n = len(advantage)
+        n, epochs, stopped = len(advantage), 0, False
         for _ in range(self.n_epochs):
             for index in th.randperm(n, device=device).split(self.batch_size):
                 log_prob, entropy = self.policy.evaluate_actions(observations[index], actions[index], self.temperature)
                 log_ratio = log_prob - old_log_probs[index]
                 ratio = th.exp(log_ratio)
-                surrogate = th.min(
-                    ratio * advantage[index],
-                    th.clamp(ratio, 1 - self.clip_range_low, 1 + self.clip_range_high) * advantage[index],
+                with th.no_grad():
+                    approx_kl = float(((ratio - 1) - log_ratio).mean())
+                if self.target_kl is not None and approx_kl > 1.5 * self.target_kl:
+                    stopped = True  # SB3 PPO: this minibatch is not applied
+                    break
+                surrogate = clipped_surrogate(
+                    ratio, advantage[index], self.clip_range_low, self.clip_range_high, self.dual_clip
                 )
-                loss = -surrogate.mean() - self.ent_coef * entropy.mean()
+                loss = -(weights[index] * surrogate).mean() - self.ent_coef * entropy.mean()
                 if reference_log_probs is not None:
                     ref_log_ratio = reference_log_probs[index] - log_prob
                     loss = loss + self.kl_coef * (th.exp(ref_log_ratio) - ref_log_ratio - 1).mean()
@@ -347,20 +498,30 @@ class PFGRPO(IterationLearner):
                 self.policy.optimizer.step()
                 with th.no_grad():
                     losses.append(float(loss))
-                    kls.append(float(((ratio - 1) - log_ratio).mean()))
+                    kls.append(approx_kl)
                     outside = (ratio < 1 - self.clip_range_low) | (ratio > 1 + self.clip_range_high)
                     clipped.append(float(outside.float().mean()))
                     entropies.append(float(entropy.mean()))
                 self._n_updates += 1
-        return {
-            "train/policy_loss": float(np.mean(losses)),
-            "train/approx_kl": float(np.mean(kls)),
-            "train/clip_fraction": float(np.mean(clipped)),
-            "train/entropy": float(np.mean(entropies)),
-            "train/advantage_mean": float(advantage.mean()),
-            "train/advantage_std": float(advantage.std()),
-            "train/n_updates": float(self._n_updates),
-        }
+            if stopped:
+                break
+            epochs += 1
+        if self.verbose >= 1 and stopped:
+            print(f"iteration {self.iteration}: early stop in epoch {epochs + 1} at approx KL {approx_kl:.3f}")
+        metrics.update(
+            {
+                "train/policy_loss": float(np.mean(losses)) if losses else float("nan"),
+                "train/approx_kl": float(np.mean(kls)) if kls else approx_kl,
+                "train/clip_fraction": float(np.mean(clipped)) if clipped else 0.0,
+                "train/entropy": float(np.mean(entropies)) if entropies else float("nan"),
+                "train/advantage_mean": float(advantage.mean()),
+                "train/advantage_std": float(advantage.std()),
+                "train/epochs": float(epochs),
+                "train/early_stopped": float(stopped),
+                "train/n_updates": float(self._n_updates),
+            }
+        )
+        return metrics
 
     # ------------------------------------------------------------------ learn
     def learn(
@@ -383,7 +544,7 @@ class PFGRPO(IterationLearner):
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             episodes, stats, advantages, metrics = self.collect_and_score()
             with _timed(metrics, "policy_update"):
-                metrics.update(self.train(episodes, advantages))
+                metrics.update(self.train(episodes, advantages, stats))
             metrics.update(stats.as_dict())
             self.num_timesteps += stats.total_env_steps
             self.iteration += 1
@@ -425,6 +586,11 @@ class PFGRPO(IterationLearner):
         model._setup_model()
         model.set_parameters(params, exact_match=True, device=device)
         return model
+
+
+def _statistics(prefix: str, values: Sequence[np.ndarray]) -> dict[str, float]:
+    flat = np.concatenate(values) if len(values) else np.zeros(1)
+    return {f"{prefix}_mean": float(flat.mean()), f"{prefix}_std": float(flat.std())}
 
 
 @contextmanager
