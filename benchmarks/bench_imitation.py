@@ -146,10 +146,10 @@ def run_library_arm(dataset: Dataset, arm: str, seed: int) -> dict:
 def run_reference_arm(dataset: Dataset, seed: int) -> dict:
     import gymnasium as gym
     import torch as th
+    from reference_bc import evaluate_reference, train_reference
 
     from pfrl_gym.data import load_demos
     from pfrl_gym.zoo.envs import evaluation_seeds
-    from reference_bc import evaluate_reference, train_reference
 
     th.set_num_threads(1)
     start = time.perf_counter()
@@ -236,7 +236,9 @@ def group_table(group: str) -> str:
             cells.append(f"**{_cell(det)}**{sampled} (n={len(runs)}; {seconds:.0f} s)")
         lines.append(f"| {_short(env_id)} | " + " | ".join(cells) + " |")
     if len(envs) > 1:
-        lines.append("| **mean** | " + " | ".join(f"**{np.mean(means[a]):.2f}**" if means[a] else "—" for a in ARMS) + " |")
+        lines.append(
+            "| **mean** | " + " | ".join(f"**{np.mean(means[a]):.2f}**" if means[a] else "—" for a in ARMS) + " |"
+        )
     per_task = _per_task_table(records, envs)
     return "\n".join(lines) + ("\n\n" + per_task if per_task else "")
 

@@ -169,7 +169,11 @@ def test_temporal_ensembling_averages_the_overlapping_predictions():
     m = 0.5
     env = ActionChunkWrapper(Counter(), 3, temporal_ensemble=m)
     env.reset(seed=0)
-    chunks = [np.array([10, 11, 12], np.float32), np.array([20, 21, 22], np.float32), np.array([30, 31, 32], np.float32)]
+    chunks = [
+        np.array([10, 11, 12], np.float32),
+        np.array([20, 21, 22], np.float32),
+        np.array([30, 31, 32], np.float32),
+    ]
     for chunk in chunks:
         assert env.step(chunk)[4]["chunk_steps"] == 1
     w = np.exp(-m * np.arange(3))  # oldest chunk first

@@ -77,7 +77,9 @@ class ActionChunkWrapper(gym.Wrapper):
         if execute_steps is None:
             execute_steps = self.chunk_size
         if int(execute_steps) != execute_steps or not 1 <= execute_steps <= self.chunk_size:
-            raise ValueError(f"execute_steps must be an integer in 1..chunk_size={self.chunk_size}, got {execute_steps!r}")
+            raise ValueError(
+                f"execute_steps must be an integer in 1..chunk_size={self.chunk_size}, got {execute_steps!r}"
+            )
         self.execute_steps = int(execute_steps)
         self.temporal_ensemble = None if temporal_ensemble is None else float(temporal_ensemble)
         self.success_key = success_key

@@ -231,7 +231,9 @@ def resolve_config(
     chunk_size = entry.pop("chunk_size", 1 if spec.chunked else None)
     execute_steps = entry.pop("execute_steps", None)
     temporal_ensemble = entry.pop("temporal_ensemble", None)
-    if temporal_ensemble is not None and (isinstance(temporal_ensemble, bool) or not isinstance(temporal_ensemble, int | float) or temporal_ensemble < 0):
+    if temporal_ensemble is not None and (
+        isinstance(temporal_ensemble, bool) or not isinstance(temporal_ensemble, int | float) or temporal_ensemble < 0
+    ):
         raise ZooError(f"temporal_ensemble ({where}) must be a number >= 0, got {temporal_ensemble!r}")
     n_demos = entry.pop("n_demos", None)
     demo_noise = float(entry.pop("demo_noise", 0.0))

@@ -161,7 +161,11 @@ class PFAWR(BaseAlgorithm):
         self.imitation_sampling = imitation_sampling
         self.normalize = bool(normalize)
         self.calibrate_std = bool(calibrate_std)
-        if isinstance(validation_episodes, bool) or int(validation_episodes) != validation_episodes or validation_episodes < 0:
+        if (
+            isinstance(validation_episodes, bool)
+            or int(validation_episodes) != validation_episodes
+            or validation_episodes < 0
+        ):
             raise ValueError(f"validation_episodes must be a non-negative int, got {validation_episodes!r}")
         self.validation_episodes = int(validation_episodes)
         self._validation: tuple[np.ndarray, np.ndarray] | None = None
@@ -371,9 +375,9 @@ class PFAWR(BaseAlgorithm):
         for _ in range(self.final_field_updates):
             metrics = {f"progress/{k}": v for k, v in self.progress_field.update(self.batch_size, self.encoder).items()}
         if self.final_field_updates:
-            metrics["time/final_field_updates_s"] = time.perf_counter() - start
+            seconds = metrics["time/final_field_updates_s"] = time.perf_counter() - start
             if self.verbose >= 1:
-                print(f"trained the progress field for {self.final_field_updates} updates ({metrics['time/final_field_updates_s']:.0f} s)")
+                print(f"trained the progress field for {self.final_field_updates} updates ({seconds:.0f} s)")
         if self.calibrate_std:
             self.policy.calibrate_std(*self.imitated_data())
         std = self.policy.action_std()
