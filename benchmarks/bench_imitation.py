@@ -261,9 +261,41 @@ def _per_task_table(records: dict[tuple[str, str], list[dict]], envs: list[str])
     return "\n".join(rows)
 
 
+def _mean(group: str, env_id: str, arm: str, key: str = "deterministic", task: str | None = None) -> float | None:
+    runs = _load(group).get((env_id, arm), [])
+    values = [r[f"{key}_per_task"].get(task) if task else r[key] for r in runs]
+    values = [v for v in values if v is not None]
+    return float(np.mean(values)) if values else None
+
+
+def _verdict(value: float | None, bar: float | None, text: str) -> str:
+    if value is None or bar is None:
+        return f"- {text}: not measured"
+    return f"- {text}: {value:.2f} vs {bar:.2f}: {'met' if value >= bar - 1e-9 else 'NOT met'}"
+
+
+def goals() -> str:
+    """The goals of issue #15, checked against the records (deterministic success, mean over seeds)."""
+    lines = ["### Goals of issue #15", ""]
+    for dataset in GROUPS["mw10"]:
+        bc, reference = _mean("mw10", dataset.env_id, "bc"), _mean("mw10", dataset.env_id, "reference")
+        lines.append(_verdict(bc, reference, f"BC >= reference, {_short(dataset.env_id)} (10 demos)"))
+    mt10 = GROUPS["mt10"][0].env_id
+    lines.append(_verdict(_mean("mt10", mt10, "bc"), 0.80, "MT10 BC >= 0.80"))
+    lines.append(_verdict(_mean("mt10", mt10, "bc", task="reach-v3"), 0.90, "MT10 BC reach-v3 >= 0.90"))
+    transfer, insertion = (d.env_id for d in GROUPS["aloha50"])
+    lines.append(_verdict(_mean("aloha50", transfer, "bc"), 0.50, "ALOHA transfer-cube BC >= 0.50"))
+    lines.append(_verdict(_mean("aloha50", insertion, "bc"), 0.20, "ALOHA insertion BC >= 0.20"))
+    for group in ("mw10", "mw50", "aloha50", "mt10"):
+        for dataset in GROUPS[group]:
+            awr, bc = _mean(group, dataset.env_id, "pf_awr"), _mean(group, dataset.env_id, "bc")
+            lines.append(_verdict(awr, bc, f"PF-AWR >= BC, {_short(dataset.env_id)} ({group})"))
+    return "\n".join(lines)
+
+
 def write(groups: list[str], seeds: list[int], jobs: int) -> None:
     tables = [table for group in GROUPS if (table := group_table(group))]
-    body = __doc__.split("\n\n", 2)[2].strip() + "\n\n" + "\n\n".join(tables)
+    body = __doc__.split("\n\n", 2)[2].strip() + "\n\n" + goals() + "\n\n" + "\n\n".join(tables)
     body += f"\n\nThis run: groups {' '.join(groups)}, seeds {' '.join(map(str, seeds))}, {jobs} runs at a time."
     write_report("imitation.md", "Imitation (SFT): the library's BC and PF-AWR against a plain reference learner", body)
 

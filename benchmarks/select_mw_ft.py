@@ -1,0 +1,91 @@
+"""Which Meta-World tasks are in the fine-tuning regime (issue #16): writes benchmarks/mw-ft/selection.md.
+
+    python benchmarks/select_mw_ft.py [--jobs 2] [--demos 10] [--noise 0.3]
+
+The ``mw-ft`` suite fine-tunes online from an SFT start that is competent but not finished,
+as the paper does (SFT VLAs at 79-97%, here 20-80%). This trains the library's BC with its
+zoo defaults (zoo_configs/bc.yml, seed 0) on the same demonstrations the suite uses (reset
+seeds from 1000, action noise 0.3) on every Meta-World v3 task except the four kept for
+independent checks (coffee-push, disassemble, stick-pull, bin-picking), and evaluates it on
+the 50 variations, deterministic and sampled. Tasks whose deterministic success lies in
+[0.2, 0.8] qualify. Records go to benchmarks/mw-ft/selection/ and are reused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import BENCHMARK_DIR, write_report  # noqa: E402
+from bench_imitation import Dataset, collect, run_library_arm  # noqa: E402
+
+#: kept out of every suite and config on purpose: they are used for independent checks
+HELD_OUT_TASKS = ("coffee-push", "disassemble", "stick-pull", "bin-picking")
+RECORDS = BENCHMARK_DIR / "mw-ft" / "selection"
+LOW, HIGH = 0.2, 0.8
+
+
+def candidate_tasks() -> list[str]:
+    import metaworld
+
+    names = sorted(name.removesuffix("-v3") for name in metaworld.MT50().train_classes)
+    return [name for name in names if name not in HELD_OUT_TASKS]
+
+
+def measure(task: str, demos: int, noise: float) -> Path:
+    dataset = Dataset("mw-ft-selection", f"pfrl_gym/MetaWorld-{task}-v3", demos, noise, None)
+    collect(dataset)
+    record = run_library_arm(dataset, "bc", seed=0)
+    record.update({"task": task, "dataset": asdict(dataset)})
+    path = RECORDS / f"{task}_{demos}x{noise}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=1))
+    return path
+
+
+def report(demos: int, noise: float) -> None:
+    rows, chosen = [], []
+    for path in sorted(RECORDS.glob(f"*_{demos}x{noise}.json")):
+        record = json.loads(path.read_text())
+        qualifies = LOW <= record["deterministic"] <= HIGH
+        chosen += [record["task"]] if qualifies else []
+        rows.append(
+            f"| {record['task']} | {record['deterministic']:.2f} | {record['sampled']:.2f} | "
+            f"{'yes' if qualifies else ''} |"
+        )
+    body = __doc__.split("\n\n", 2)[2].strip()
+    body += f"\n\n{demos} demonstrations per task at noise {noise}; BC seed 0, 50 variations.\n\n"
+    body += "| task | BC deterministic | BC sampled | in [0.2, 0.8] |\n|---|---|---|---|\n" + "\n".join(rows)
+    body += f"\n\nQualifying ({len(chosen)}): {', '.join(chosen) or 'none'}."
+    write_report("mw-ft/selection.md", "mw-ft: Meta-World tasks whose SFT start is competent but not finished", body)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--demos", type=int, default=10)
+    parser.add_argument("--noise", type=float, default=0.3)
+    parser.add_argument("--tasks", nargs="+", default=None, help="a subset of the candidates")
+    args = parser.parse_args()
+    tasks = args.tasks or candidate_tasks()
+    if bad := sorted(set(tasks) & set(HELD_OUT_TASKS)):
+        raise SystemExit(f"{', '.join(bad)} are kept for independent checks: leave them out")
+    todo = [t for t in tasks if not (RECORDS / f"{t}_{args.demos}x{args.noise}.json").exists()]
+    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(measure, task, args.demos, args.noise): task for task in todo}
+        for future in as_completed(futures):
+            try:
+                print("done:", future.result(), flush=True)
+            except Exception as error:  # one failed task does not stop the others
+                print(f"FAILED {futures[future]}: {error!r}", flush=True)
+    report(args.demos, args.noise)
+
+
+if __name__ == "__main__":
+    main()
