@@ -49,7 +49,10 @@ class Trajectory:
     info: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.observations = np.asarray(self.observations, dtype=np.float32)
+        try:
+            self.observations = np.asarray(self.observations, dtype=np.float32)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"trajectory observations must be an array of numbers, (T + 1, D): {error}") from error
         if self.observations.ndim == 1:
             self.observations = self.observations[:, None]
         if self.observations.ndim != 2 or len(self.observations) < 2:

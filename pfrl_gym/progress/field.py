@@ -206,8 +206,20 @@ class ProgressField:
 
     # ---------------------------------------------------------------------- data
     def add(self, trajectory: Trajectory) -> None:
-        """Store a trajectory for training (its terminal is its goal ``o_g``)."""
+        """Store a trajectory for training (its terminal is its goal ``o_g``).
+
+        Without ``observation_dim`` (no encoder between the stored rows and the head) the rows
+        are the features, so they must have ``feature_dim`` values: checked here, at the door,
+        rather than at the first ``update`` (by which time the buffer would hold the wrong size).
+        """
         if self.buffer is None:
+            if trajectory.feature_dim != self.config.feature_dim:
+                rows, features = trajectory.feature_dim, self.config.feature_dim
+                raise ValueError(
+                    f"trajectory rows have {rows} values but the field reads {features} features; pass rows of "
+                    f"{features} values, or build the field with observation_dim={rows} and give update() / "
+                    f"advantage() an encoder that maps them to {features} features"
+                )
             self.buffer = TrajectoryBuffer(trajectory.feature_dim, self.config.capacity, self.config.chunk_size)
             self.config.observation_dim = trajectory.feature_dim
         self.buffer.add(trajectory)

@@ -39,12 +39,35 @@ TRACEBACK_VARIABLE = "PFRL_ZOO_TRACEBACK"
 _ALGO_NAMES = ("pf_grpo", "grpo", "pf_awr", "bc", "pf_awr_online", "ppo", "sac")
 
 
+class KeyValues(StoreDict):
+    """rl-zoo's ``key:value`` list action (values evaluated as Python, as rl-zoo does), with an error
+    that names the bad pair instead of a traceback."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import rl_zoo3.utils
+
+        from pfrl_gym.zoo.errors import ZooError
+
+        for pair in values:
+            key, separator, value = pair.partition(":")
+            if not separator or not key:
+                raise ZooError(f"{option_string} {pair}: write key:value pairs, e.g. learning_rate:0.001")
+            try:  # what rl-zoo's StoreDict does with it below, in its module's names
+                eval(value, vars(rl_zoo3.utils))  # noqa: S307
+            except Exception as error:  # noqa: BLE001
+                raise ZooError(
+                    f"{option_string} {pair}: {value!r} is not a value ({type(error).__name__}); write a number, "
+                    "True/False, a quoted string ('text'), a list or dict(...)"
+                ) from None
+        super().__call__(parser, namespace, values, option_string)
+
+
 def _add_env_kwargs(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--env-kwargs",
         type=str,
         nargs="+",
-        action=StoreDict,
+        action=KeyValues,
         default={},
         help="gym.make keyword arguments for the training and evaluation envs, e.g. reward_type:'sparse'",
     )
@@ -77,11 +100,14 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--save-freq", type=int, default=-1, help="checkpoint every n timesteps (<= 0: never)")
     parser.add_argument(
+        "--keep-checkpoints", type=int, default=3, help="complete checkpoints kept, the newest (0: all; default 3)"
+    )
+    parser.add_argument(
         "-params",
         "--hyperparams",
         type=str,
         nargs="+",
-        action=StoreDict,
+        action=KeyValues,
         default={},
         help="override hyperparameters, e.g. learning_rate:0.001 batch_size:128",
     )
@@ -276,6 +302,7 @@ def _train_options(args: argparse.Namespace) -> TrainOptions:
         eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes,
         save_freq=args.save_freq,
+        keep_checkpoints=None if args.keep_checkpoints == 0 else args.keep_checkpoints,
         hyperparams=args.hyperparams,
         conf_file=args.conf_file,
         env_kwargs=args.env_kwargs,
@@ -369,11 +396,11 @@ def _train_seeds(args: argparse.Namespace, options: TrainOptions) -> int:
 def _latest_run(args: argparse.Namespace) -> str:
     """``<log folder>/<algo>/<EnvName>_<k>`` for ``--exp-id k`` (0: the latest)."""
     from huggingface_sb3 import EnvironmentName
-    from rl_zoo3.utils import get_latest_run_id
 
     from pfrl_gym.zoo.algos import get_algo
     from pfrl_gym.zoo.envs import check_env_id
     from pfrl_gym.zoo.errors import ZooError
+    from pfrl_gym.zoo.runs import latest_run_id
 
     if args.algo is None or args.env is None:
         raise ZooError("name the run: give its folder, or --algo and --env (and --exp-id)")
@@ -381,7 +408,7 @@ def _latest_run(args: argparse.Namespace) -> str:
     check_env_id(args.env)
     log_path = os.path.join(args.log_folder, args.algo)
     env_name = EnvironmentName(args.env)
-    exp_id = getattr(args, "exp_id", 0) or get_latest_run_id(log_path, env_name)
+    exp_id = getattr(args, "exp_id", 0) or latest_run_id(log_path, str(env_name))
     if exp_id == 0:
         raise ZooError(f"no {args.algo} run on {args.env} in {log_path}; train one first")
     return os.path.join(log_path, f"{env_name}_{exp_id}")
@@ -460,16 +487,17 @@ def _one_line(error: BaseException) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pfrl-zoo`` console script; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "num_threads", 1) > 0:
-        import torch
-
-        torch.set_num_threads(getattr(args, "num_threads", 1))
-    from pfrl_gym.zoo.algos import register_with_rl_zoo
     from pfrl_gym.zoo.errors import ZooError
 
+    parser = build_parser()
     try:
+        args = parser.parse_args(argv)
+        if getattr(args, "num_threads", 1) > 0:
+            import torch
+
+            torch.set_num_threads(getattr(args, "num_threads", 1))
+        from pfrl_gym.zoo.algos import register_with_rl_zoo
+
         register_with_rl_zoo()  # rl-zoo's own tools in this process see the PF algorithms too
         return args.handler(args, parser)
     except (ZooError, ValueError, FileNotFoundError, FileExistsError) as error:

@@ -179,6 +179,45 @@ def _check_keys(spec: AlgoSpec, entry: Mapping[str, Any], where: str) -> None:
             )
 
 
+#: hyperparameters that must be > 0 whenever they are numbers (any algorithm that has them)
+_POSITIVE_KEYS = frozenset(
+    {
+        "learning_rate", "batch_size", "n_steps", "n_epochs", "n_groups", "group_size", "pf_batch_size",
+        "buffer_size", "gradient_steps_per_iteration", "episodes_per_iteration", "beta", "weight_max",
+        "temperature", "target_kl", "max_grad_norm",
+    }
+)  # fmt: skip
+
+
+def _check_values(spec: AlgoSpec, entry: Mapping[str, Any], where: str) -> None:
+    """Types and ranges of the constructor arguments, read off the defaults of the constructor's signature.
+
+    Run before any work (no run folder, no demos): an ``int`` default takes integers, a ``float``
+    default numbers (schedule keys also ``lin_<x>``), a ``bool`` default booleans; the keys of
+    :data:`_POSITIVE_KEYS` must be positive.
+    """
+    parameters = inspect.signature(spec.algo_class.__init__).parameters
+    for key, value in entry.items():
+        default = parameters[key].default if key in parameters else inspect.Parameter.empty
+        if key in _SCHEDULE_KEYS and isinstance(value, str):
+            _schedule(value, key)  # raises on anything but lin_<x>
+            continue
+        if isinstance(default, bool):
+            ok = isinstance(value, bool)
+        elif isinstance(default, int):
+            ok = not isinstance(value, bool) and isinstance(value, int | float) and float(value).is_integer()
+        elif isinstance(default, float):
+            ok = not isinstance(value, bool) and isinstance(value, int | float)
+        else:
+            ok = True
+        if not ok:
+            wanted = type(default).__name__
+            article = "an" if wanted == "int" else "a"
+            raise ZooError(f"hyperparameter {key} ({where}) must be {article} {wanted}, got {value!r}")
+        if key in _POSITIVE_KEYS and isinstance(value, int | float) and not isinstance(value, bool) and value <= 0:
+            raise ZooError(f"hyperparameter {key} ({where}) must be > 0, got {value!r}")
+
+
 def _plain(value: Any) -> Any:
     """A value YAML can save: tuples become lists, recursively."""
     if isinstance(value, tuple | list):
@@ -218,11 +257,14 @@ def resolve_config(
     overrides = dict(overrides or {})
     _check_keys(spec, overrides, "-params")
     entry.update(overrides)
+    _check_values(spec, {k: v for k, v in entry.items() if k not in ZOO_KEYS}, f"{path.name}:{key} and -params")
 
     merged_env_kwargs = dict(entry.pop("env_kwargs", None) or {})
     merged_env_kwargs.update(env_kwargs or {})
     where = f"{path.name}:{key}"
-    if n_timesteps is not None and n_timesteps > 0:
+    if n_timesteps is not None and n_timesteps != -1:  # -1: the command line's "not given"
+        if n_timesteps < 1:
+            raise ZooError(f"-n must be a positive number of timesteps (or leave it out), got {n_timesteps}")
         entry["n_timesteps"] = n_timesteps
     if "n_timesteps" not in entry:
         raise ZooError(f"{where} sets no n_timesteps; add it to the entry or pass -n")

@@ -19,8 +19,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -55,6 +58,7 @@ class TrainOptions:
     :param hyperparams: ``-params`` overrides.
     :param conf_file: ``-conf``.
     :param env_kwargs: ``--env-kwargs``.
+    :param keep_checkpoints: ``--keep-checkpoints``: complete checkpoints kept (the newest; ``None``: all).
     :param progress: ``-P`` / ``--no-progress``; ``None``: a bar when stderr is a terminal.
     :param dataset: ``--dataset``.
     :param demos: ``--demos``.
@@ -76,6 +80,7 @@ class TrainOptions:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     conf_file: str | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    keep_checkpoints: int | None = 3
     progress: bool | None = None
     dataset: str | None = None
     demos: int | None = None
@@ -168,6 +173,92 @@ class Run:
         options = TrainOptions.from_dict(yaml.safe_load((params_dir / ARGS_FILE).read_text()))
         config = RunConfig.from_dict(yaml.safe_load((params_dir / CONFIG_FILE).read_text()))
         return cls(path, options, config)
+
+
+LOCK_FILE = ".lock"
+#: written into a run folder whose training raised: "the latest run" skips such folders
+FAILED_FILE = "FAILED"
+
+
+def is_failed(run_dir: str | os.PathLike) -> bool:
+    """Whether the run in ``run_dir`` ended with an error (and was not resumed since)."""
+    return (Path(run_dir) / FAILED_FILE).is_file()
+
+
+@contextlib.contextmanager
+def marked_failed_on_error(run: Run) -> Iterator[None]:
+    """Write ``<run>/FAILED`` (the error) if the block raises; ``KeyboardInterrupt`` is a stop, not a failure."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise
+    except BaseException as error:
+        try:
+            (run.path / FAILED_FILE).write_text(f"{type(error).__name__}: {error}\n")
+        except OSError:
+            pass  # the folder itself is the problem; the error below says so
+        raise
+
+
+def clear_failure_mark(run: Run) -> None:
+    (run.path / FAILED_FILE).unlink(missing_ok=True)
+
+
+def latest_run_id(log_path: str | os.PathLike, env_name: str) -> int:
+    """The highest ``k`` of ``<log_path>/<env_name>_<k>`` whose run did not fail (0: none)."""
+    ids = []
+    for path in Path(log_path).glob(f"{env_name}_*"):
+        suffix = path.name[len(env_name) + 1 :]
+        if suffix.isdigit() and path.is_dir() and not is_failed(path):
+            ids.append(int(suffix))
+    return max(ids, default=0)
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, owned by someone else
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def run_lock(run_dir: Path) -> Iterator[None]:
+    """Hold ``<run_dir>/.lock`` (the holder's pid) while a process writes the run folder.
+
+    A second writer (two ``--resume`` of one run) fails at once with :class:`ZooError`; the
+    lock of a process that died (``kill -9``) is taken over.
+    """
+    path = Path(run_dir) / LOCK_FILE
+    for _ in range(2):
+        try:
+            descriptor = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                holder = int(path.read_text().strip() or 0)
+                just_made = time.time() - path.stat().st_mtime < 5.0
+            except (OSError, ValueError):
+                holder, just_made = 0, False
+            # an empty lock file that is seconds old is being written by its holder right now
+            if (holder and holder != os.getpid() and _process_alive(holder)) or (not holder and just_made):
+                who = f"process {holder}" if holder else "another process"
+                raise ZooError(
+                    f"{run_dir} is being written by {who} (its {LOCK_FILE}); wait for that run to end "
+                    f"or stop it, then retry"
+                ) from None
+            path.unlink(missing_ok=True)  # stale: its process is gone
+            continue
+        with os.fdopen(descriptor, "w") as file:
+            file.write(str(os.getpid()))
+        break
+    else:
+        raise ZooError(f"cannot take {path}: another process keeps creating it")
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)
 
 
 def new_run(options: TrainOptions, config: RunConfig) -> Run:

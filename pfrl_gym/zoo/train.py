@@ -28,12 +28,19 @@ from stable_baselines3.common.utils import set_random_seed
 from pfrl_gym.algos.progress_bar import TimestepProgressBar
 from pfrl_gym.data.demos import collect_demos, dataset_summary
 from pfrl_gym.zoo.algos import AlgoSpec, get_algo
-from pfrl_gym.zoo.checkpoints import CheckpointCallback, latest_checkpoint, make_run_logger, restore_logs
+from pfrl_gym.zoo.checkpoints import (
+    Checkpoint,
+    CheckpointCallback,
+    complete_checkpoints,
+    make_run_logger,
+    restore_logs,
+)
 from pfrl_gym.zoo.config import RunConfig, model_kwargs, resolve_config
 from pfrl_gym.zoo.envs import EnvSetup, check_env_id, evaluation_seeds, make_training_env
 from pfrl_gym.zoo.errors import ZooError
 from pfrl_gym.zoo.evaluation import EvalResult, SuccessEvalCallback, load_evaluations
-from pfrl_gym.zoo.runs import Run, TrainOptions, new_run
+from pfrl_gym.zoo.executors import failure_message
+from pfrl_gym.zoo.runs import Run, TrainOptions, clear_failure_mark, marked_failed_on_error, new_run, run_lock
 
 __all__ = ["TrainResult", "env_setup", "resume", "train"]
 
@@ -153,7 +160,24 @@ def _pretrained_source(spec: AlgoSpec, pretrained: str) -> tuple[Path, Run | Non
             f"--pretrained {pretrained} is a {source.options.algo} run; {spec.name} starts from a "
             f"{' or '.join(spec.pretrained_from)} run"
         )
-    return (source.model_file("final") if path.is_dir() else path), source
+    if not path.is_dir():
+        return path, source
+    if not source.model_path.is_file():
+        raise ZooError(
+            f"--pretrained {pretrained} has no final model ({source.model_path.name}): the run has not finished; "
+            f"finish it with pfrl-zoo train --resume {pretrained}, or pass one of its checkpoints "
+            f"(--pretrained {pretrained}/rl_model_<N>_steps.zip)"
+        )
+    return source.model_path, source
+
+
+def check_pretrained_env(source: Run | None, env_id: str, pretrained: str) -> None:
+    """:class:`ZooError` when the ``--pretrained`` run was trained on another env id (spaces may still agree)."""
+    if source is not None and source.options.env_id != env_id:
+        raise ZooError(
+            f"--pretrained {pretrained} was trained on {source.options.env_id}, not {env_id}; "
+            f"start from a run of {env_id} (or train on {source.options.env_id})"
+        )
 
 
 def check_model_spaces(model_path: Path, env: Any, what: str) -> None:
@@ -165,9 +189,12 @@ def check_model_spaces(model_path: Path, env: Any, what: str) -> None:
     for name in ("observation_space", "action_space"):
         saved, wanted = data.get(name), getattr(env, name)
         if saved != wanted:
+            shown = (describe_space(saved), describe_space(wanted))
+            if shown[0] == shown[1]:  # same shape, other bounds: name where they differ
+                shown = (str(saved), str(wanted))
             raise ZooError(
-                f"{what} {model_path} has {name.replace('_', ' ')} {describe_space(saved)}, but the env gives "
-                f"{describe_space(wanted)}; train it on the same env (and chunk_size)"
+                f"{what} {model_path} has {name.replace('_', ' ')} {shown[0]}, but the env gives "
+                f"{shown[1]}; train it on the same env (and chunk_size)"
             )
 
 
@@ -194,7 +221,9 @@ def _callbacks(
         )
         callbacks.append(eval_callback)
     if options.save_freq > 0:
-        callbacks.append(CheckpointCallback(run.path, options.save_freq, verbose=options.verbose))
+        callbacks.append(
+            CheckpointCallback(run.path, options.save_freq, verbose=options.verbose, keep=options.keep_checkpoints)
+        )
     return callbacks, eval_callback
 
 
@@ -242,12 +271,14 @@ def train(options: TrainOptions) -> TrainResult:
     """
     spec = get_algo(options.algo)
     check_env_id(options.env_id)
+    check_options(options)
     config = resolve_config(
         spec, options.env_id, options.conf_file, options.hyperparams, options.env_kwargs, options.n_timesteps
     )
     pretrained, source = None, None
     if options.pretrained is not None:
         pretrained, source = _pretrained_source(spec, options.pretrained)
+        check_pretrained_env(source, options.env_id, options.pretrained)
         if source is not None and "chunk_size" not in options.hyperparams:
             config.chunk_size = source.config.chunk_size
         probe = env_setup(spec, options.env_id, config).make()
@@ -258,18 +289,37 @@ def train(options: TrainOptions) -> TrainResult:
     setup = env_setup(spec, options.env_id, config)
     options = _seeded(options)
     run = new_run(options, config)
-    if plan is not None:
-        kwargs[spec.dataset_arg] = _demos(plan, options, config, run)
-    env, env_arguments = make_training_env(spec, setup, config.n_envs, options.seed, run.path)
-    kwargs.update(env_arguments, seed=options.seed, verbose=options.verbose, device=options.device)
-    if pretrained is not None:
-        _print(options, f"starting from {pretrained}")
-        for key in ("policy", "policy_kwargs"):  # the architecture is the checkpoint's (as rl-zoo's -i)
-            kwargs.pop(key, None)
-        model = spec.algo_class.from_pretrained(pretrained, env, **kwargs)
-    else:
-        model = spec.algo_class(env=env, **kwargs)
-    return _learn(model, spec, options, run, setup, resume_step=None)
+    with run_lock(run.path), marked_failed_on_error(run):
+        if plan is not None:
+            kwargs[spec.dataset_arg] = _demos(plan, options, config, run)
+        env, env_arguments = make_training_env(spec, setup, config.n_envs, options.seed, run.path)
+        kwargs.update(env_arguments, seed=options.seed, verbose=options.verbose, device=options.device)
+        if pretrained is not None:
+            _print(options, f"starting from {pretrained}")
+            for key in ("policy", "policy_kwargs"):  # the architecture is the checkpoint's (as rl-zoo's -i)
+                kwargs.pop(key, None)
+            model = spec.algo_class.from_pretrained(pretrained, env, **kwargs)
+        else:
+            model = spec.algo_class(env=env, **kwargs)
+        return _learn(model, spec, options, run, setup, resume_step=None)
+
+
+def check_options(options: TrainOptions) -> None:
+    """The command line's numbers, before any work (no run folder is made for a refused command)."""
+    if options.eval_episodes is not None and options.eval_episodes < 1:
+        raise ZooError(f"--eval-episodes must be >= 1, got {options.eval_episodes}")
+    if options.demos is not None and options.demos < 1:
+        raise ZooError(f"--demos must be >= 1 episode, got {options.demos}")
+    if options.demo_noise is not None and not options.demo_noise >= 0:
+        raise ZooError(f"--demo-noise must be >= 0, got {options.demo_noise}")
+    if options.keep_checkpoints is not None and options.keep_checkpoints < 1:
+        raise ZooError(f"--keep-checkpoints must be >= 1, got {options.keep_checkpoints}")
+    log_folder = Path(options.log_folder)
+    if log_folder.exists() and not log_folder.is_dir():
+        raise ZooError(f"-f {options.log_folder} is a file, not a folder; name a folder for the runs")
+    existing = next((p for p in [log_folder, *log_folder.parents] if p.exists()), Path("."))
+    if not os.access(existing, os.W_OK):
+        raise ZooError(f"-f {options.log_folder}: {existing} is not writable; choose a log folder you can write")
 
 
 def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainResult:
@@ -279,29 +329,58 @@ def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainR
     """
     run = Run.load(run_dir)
     spec = get_algo(run.options.algo)
-    checkpoint = latest_checkpoint(run.path)
-    if checkpoint is None:
-        raise ZooError(f"{run.path} has no complete checkpoint to resume from (it needs --save-freq)")
-    if n_timesteps is not None and n_timesteps > 0:
+    if n_timesteps is not None and n_timesteps != -1:
+        if n_timesteps < 1:
+            raise ZooError(f"-n must be a positive number of timesteps (or leave it out), got {n_timesteps}")
         run.config.n_timesteps = int(n_timesteps)
-    run.save_metadata(resumed=True)
-    if checkpoint.num_timesteps >= run.config.n_timesteps:
-        raise ZooError(
-            f"the last checkpoint of {run.path} is at {checkpoint.num_timesteps} {spec.timestep_unit}, the run's "
-            f"budget is {run.config.n_timesteps}; pass a larger -n to train on"
-        )
-    options = run.options
-    set_random_seed(options.seed + checkpoint.num_timesteps)
-    restore_logs(checkpoint)
-    setup = env_setup(spec, options.env_id, run.config)
-    env, _ = make_training_env(spec, setup, run.config.n_envs, options.seed, run.path, resume=True)
-    _print(options, f"resuming {run.path} from {checkpoint.model_path.name}")
+    with run_lock(run.path):
+        problems: list[str] = []
+        checkpoints = complete_checkpoints(run.path, problems)
+        if not checkpoints:
+            found = f" ({'; '.join(problems)})" if problems else ""
+            raise ZooError(f"{run.path} has no complete checkpoint to resume from{found}; it needs --save-freq")
+        if checkpoints[0].num_timesteps >= run.config.n_timesteps:
+            raise ZooError(
+                f"the last checkpoint of {run.path} is at {checkpoints[0].num_timesteps} {spec.timestep_unit}, the "
+                f"run's budget is {run.config.n_timesteps}; pass a larger -n to train on"
+            )
+        options = run.options
+        setup = env_setup(spec, options.env_id, run.config)
+        for checkpoint in checkpoints:
+            try:
+                model = _load_checkpoint(spec, checkpoint, setup, options, run)
+                break
+            except (ZooError, ValueError, OSError, KeyError, RuntimeError, EOFError) as error:
+                message = f"skipping {checkpoint.model_path.name}: it does not load ({failure_message(error)})"
+                problems.append(message)
+                print(message, file=sys.stderr, flush=True)
+        else:
+            raise ZooError(
+                f"no checkpoint of {run.path} loads ({'; '.join(problems)}); delete the broken files or start a new run"
+            )
+        run.save_metadata(resumed=True)
+        clear_failure_mark(run)
+        restore_logs(checkpoint)
+        env, _ = make_training_env(spec, setup, run.config.n_envs, options.seed, run.path, resume=True)
+        if spec.env_input == "vec_env":
+            model.set_env(env)
+        _print(options, f"resuming {run.path} from {checkpoint.model_path.name}")
+        if not checkpoint.restore_rng():  # a checkpoint of an older version: a fresh, reproducible draw
+            set_random_seed(options.seed + checkpoint.num_timesteps)
+        with marked_failed_on_error(run):
+            return _learn(model, spec, options, run, setup, resume_step=checkpoint.num_timesteps)
+
+
+def _load_checkpoint(
+    spec: AlgoSpec, checkpoint: Checkpoint, setup: EnvSetup, options: TrainOptions, run: Run
+) -> BaseAlgorithm:
+    """The model of ``checkpoint`` (and its replay buffer), checked to hold the recorded step count."""
+    env = setup.env_id if spec.env_input == "env_id" else None  # a VecEnv is set after the logs are cut back
     model = spec.algo_class.load(checkpoint.model_path, env=env, device=options.device)
     if checkpoint.replay_buffer_path.is_file():
         model.load_replay_buffer(checkpoint.replay_buffer_path)
     if model.num_timesteps != checkpoint.num_timesteps:
         raise ZooError(
-            f"{checkpoint.model_path} holds {model.num_timesteps} timesteps, its record says "
-            f"{checkpoint.num_timesteps}; the checkpoint is inconsistent, resume from an earlier one"
+            f"it holds {model.num_timesteps} timesteps, its record says {checkpoint.num_timesteps} (inconsistent)"
         )
-    return _learn(model, spec, options, run, setup, resume_step=checkpoint.num_timesteps)
+    return model
