@@ -107,7 +107,9 @@ def test_chunk_size_sets_distances_and_advantage_stride(point_reach_demos):
 
 def test_encoder_features_and_its_dimension_check(point_reach_demos):
     projection = torch.nn.Linear(4, 6)
-    field = ProgressField(feature_dim=6, **SMALL)
+    with pytest.raises(ValueError, match="observation_dim=4"):  # rows of 4 for a 6-feature head need an encoder
+        ProgressField(feature_dim=6, **SMALL).add(point_reach_demos[0])
+    field = ProgressField(feature_dim=6, observation_dim=4, **SMALL)
     field.add(point_reach_demos[0])
     metrics = field.update(batch_size=32, encoder=projection)
     assert np.isfinite(metrics["total_loss"])

@@ -185,3 +185,11 @@ def test_checkpoint_records_name_the_bad_file(tmp_path):
     assert complete_checkpoints(tmp_path, problems) == []
     assert any("rl_model_10_steps.json is not a readable" in p for p in problems)
     assert any("rl_model_20_steps.json has no model" in p for p in problems)
+
+
+def test_loading_random_bytes_as_a_field_names_the_file_and_gives_no_unsafe_advice(tmp_path):
+    path = tmp_path / "progress_field.pth"
+    path.write_bytes(np.random.default_rng(0).bytes(4096))
+    with pytest.raises(ValueError, match="progress_field.pth is not a readable progress-field") as raised:
+        ProgressField.load(path)
+    assert "weights_only=False" not in str(raised.value)

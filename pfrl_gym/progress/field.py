@@ -113,7 +113,8 @@ class ProgressField:
     :param head: ``"field"`` (the Progress Field), ``"scalar"`` (direct scalar prediction) or
         ``"readout"`` (MLP readout on the projection).
     :param capacity: buffer size in stored steps.
-    :param observation_dim: size of stored observation vectors; taken from the first trajectory if ``None``.
+    :param observation_dim: size of stored observation vectors (what an encoder reads); ``None``: the
+        stored rows are the features themselves, ``feature_dim`` values each (checked at ``add``).
     :param action_dim: store actions of this size with every step (0: none), for imitation from the buffer.
     :param device: torch device of the head.
     :param seed: seeds the head initialisation, the prototypes and tuple sampling.
@@ -565,8 +566,17 @@ class ProgressField:
         try:
             state = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as error:  # torch raises several types for truncated or foreign files
-            raise ValueError(f"{path} is not a readable progress-field checkpoint ({error}); re-save it") from error
-        return cls.from_state_dict(state, device=device)
+            # torch's own message advises weights_only=False, which would run code from the file: not passed on
+            reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            if "weights_only" in str(error):
+                reason = "not a file that ProgressField.save wrote"
+            raise ValueError(
+                f"{path} is not a readable progress-field checkpoint ({reason}); re-save the field or retrain it"
+            ) from None
+        try:
+            return cls.from_state_dict(state, device=device)
+        except (KeyError, TypeError, ValueError, RuntimeError) as error:
+            raise ValueError(f"{path} holds no complete progress field ({type(error).__name__}: {error})") from None
 
 
 # ---------------------------------------------------------------------- helpers
