@@ -204,3 +204,26 @@ def test_validation_episodes_are_held_out_and_scored(point_reach_demos):
     assert after["validation/action_mse"] < before["validation/action_mse"]
     with pytest.raises(ValueError, match="validation_episodes"):
         bc(point_reach_demos[:2], validation_episodes=2)
+
+
+def test_an_untrained_bc_field_is_warmed_up_by_the_online_algorithm_that_reads_it(point_reach_demos, tmp_path):
+    from pfrl_gym.algos.groups import make_group_vec_env
+    from pfrl_gym.algos.pf_grpo import PFGRPO
+
+    def groups():
+        return make_group_vec_env(POINT_REACH, 1, 2, chunk_size=CHUNK, seed=0, instruction=False)
+
+    model = bc(point_reach_demos, steps=10)
+    assert model.progress_field.num_updates == 0  # BC never trains the field it does not read
+    model.save(tmp_path / "bc.zip")
+    online = PFGRPO.from_pretrained(
+        tmp_path / "bc.zip", groups(), field_warmup_updates=9, pf_updates_per_iteration=2, pf_batch_size=32,
+        batch_size=32, n_epochs=1, seed=0,
+    )  # fmt: skip
+    online.learn(1, log_interval=0)  # one iteration
+    assert online.progress_field.num_updates == 9 + 2
+    grpo = PFGRPO.from_pretrained(
+        tmp_path / "bc.zip", groups(), lambda_prog=0.0, seed=0, field_warmup_updates=9, batch_size=32, n_epochs=1,
+    )  # fmt: skip
+    grpo.learn(1, log_interval=0)
+    assert grpo.progress_field.num_updates == 0  # plain GRPO does no field work

@@ -46,6 +46,25 @@ class IterationLearner(BaseAlgorithm):
             callback = [c for c in given if c is not None] + [TimestepProgressBar(total_timesteps)]
         return total_timesteps, self._init_callback(callback, progress_bar=False)
 
+    def warm_up_field(self, updates: int, batch_size: int, encoder) -> dict[str, float]:
+        """Train a field that has never trained (a BC start: BC's loss never reads it) before the first iteration.
+
+        BC leaves its field untouched so that imitation costs only the policy's steps; the
+        algorithms that read ``A_prog`` pay for the field when they start from such a run,
+        ``updates`` steps of eq. pf_loss on the data already in its buffer (the demonstrations).
+        """
+        field = self.progress_field
+        if updates <= 0 or field.num_updates > 0 or field.buffer is None or len(field.buffer) == 0:
+            return {}
+        start = time.perf_counter()
+        for _ in range(updates):
+            metrics = field.update(batch_size, encoder)
+        seconds = time.perf_counter() - start
+        if self.verbose >= 1:
+            episodes = len(field.buffer)
+            print(f"warmed up the progress field: {updates} updates on its {episodes} episodes ({seconds:.0f} s)")
+        return {**{f"progress/{k}": v for k, v in metrics.items()}, "time/field_warmup_s": seconds}
+
     def _log_iteration(self, metrics: dict[str, float]) -> None:
         """Record ``metrics`` and the time/* counters, and dump at the current env step."""
         elapsed = max((time.time_ns() - self.start_time) / 1e9, 1e-9)

@@ -92,6 +92,8 @@ class PFAWROnline(PFAWR, IterationLearner):
     :param imitate_failures: also imitate failed episodes (rollouts and demos), weighted by their
         prototype-goal ``A_prog``.
     :param diagnostics_interval: iterations between VOC diagnostics on the rollouts (0: none).
+    :param field_warmup_updates: field updates before the first iteration when the field has never
+        trained (a BC start).
     :param others: as :class:`PFAWR`.
     """
 
@@ -120,6 +122,7 @@ class PFAWROnline(PFAWR, IterationLearner):
         imitate_failures: bool = False,
         max_grad_norm: float = 1.0,
         diagnostics_interval: int = 1,
+        field_warmup_updates: int = 1000,
         policy_kwargs: dict[str, Any] | None = None,
         tensorboard_log: str | None = None,
         verbose: int = 0,
@@ -174,6 +177,7 @@ class PFAWROnline(PFAWR, IterationLearner):
         self.intervention = intervention
         self.iteration = 0
         self.episode_sources: list[str] = []
+        self.field_warmup_updates = int(field_warmup_updates)
         if _init_setup_model:
             self._setup_model()
 
@@ -341,10 +345,13 @@ class PFAWROnline(PFAWR, IterationLearner):
             total_timesteps, callback, tb_log_name, reset_num_timesteps, progress_bar
         )
         callback.on_training_start(locals(), globals())
+        warmup = self.warm_up_field(self.field_warmup_updates, self.batch_size, self.encoder)
         while self.num_timesteps < total_timesteps:
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
             rollouts, corrections, metrics = self.collect_rollouts()
+            metrics.update(warmup)
+            warmup = {}
             metrics.update(_mean_metrics([self.train_step() for _ in range(self.gradient_steps_per_iteration)]))
             self._n_updates += self.gradient_steps_per_iteration
             self.num_timesteps += sum(t.num_steps for t in rollouts) + sum(_expert_steps(t) for t in corrections)

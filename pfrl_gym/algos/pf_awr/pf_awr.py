@@ -54,10 +54,11 @@ class PFAWR(BaseAlgorithm):
     500 steps, 0.48 at 1000; without them 0.70 and 0.70, BC 0.39 and 0.52).
     ``beta=None`` gives weight 1 to every demonstration: plain behaviour cloning of the
     whole dataset (``imitate_failures=False``: of its successes) through the same code path.
-    BC's loss does not read the field, so by default BC trains no field inside its steps and
-    ``final_field_updates`` of it after the last policy step, on the final trunk's features
-    (a BC checkpoint still carries a trained field for PF-GRPO). One ``learn`` timestep is
-    one policy gradient step.
+    BC's loss does not read the field, so by default BC trains no field at all (it was 70% of
+    a BC step): a BC checkpoint carries the field's data (the demonstrations) untrained, and
+    PF-GRPO / online PF-AWR warm it up on the final trunk's features when they start from it
+    (``field_warmup_updates``); ``final_field_updates`` trains it at the end of BC instead.
+    One ``learn`` timestep is one policy gradient step.
 
     Imitation as a strong SFT stage needs (issue #15, measured in benchmarks/imitation.md):
     states standardised by the dataset's statistics inside the policy
@@ -79,8 +80,8 @@ class PFAWR(BaseAlgorithm):
     :param learning_rate: policy learning rate (or schedule).
     :param pf_updates_per_step: field updates before each policy step (``None``: 1 for PF-AWR,
         whose weights read the field, 0 for BC).
-    :param final_field_updates: field updates after the last policy step (``None``: 1000 for
-        BC, 0 for PF-AWR).
+    :param final_field_updates: field updates after the last policy step (``None`` / 0: none;
+        PF-GRPO and online PF-AWR warm an untrained field up when they start from the run).
     :param imitation_sampling: what imitation batches are uniform over: ``"trajectory"``
         (each episode equally) or ``"transition"`` (each step equally); see
         :meth:`~pfrl_gym.data.TrajectoryBuffer.sample`.
@@ -157,7 +158,7 @@ class PFAWR(BaseAlgorithm):
         self.weight_max = weight_max
         self.batch_size = batch_size
         self.pf_updates_per_step = int((0 if is_bc else 1) if pf_updates_per_step is None else pf_updates_per_step)
-        self.final_field_updates = int((1000 if is_bc else 0) if final_field_updates is None else final_field_updates)
+        self.final_field_updates = int(final_field_updates or 0)
         self.imitation_sampling = imitation_sampling
         self.normalize = bool(normalize)
         self.calibrate_std = bool(calibrate_std)

@@ -181,6 +181,8 @@ class PFGRPO(IterationLearner):
     :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
     :param pf_updates_per_iteration: field updates per iteration.
     :param pf_batch_size: field batch size.
+    :param field_warmup_updates: field updates before the first iteration when the field has never
+        trained (a BC start; :meth:`~pfrl_gym.algos.iterations.IterationLearner.warm_up_field`).
     :param train_field: add rollouts to the field and train it every iteration; ``None``
         (default) does so exactly when ``lambda_prog != 0`` (the only reader of the field).
         ``True`` with ``lambda_prog=0`` keeps a GRPO run's field learning, for diagnostics.
@@ -222,6 +224,7 @@ class PFGRPO(IterationLearner):
         temperature: float = 1.0,
         pf_updates_per_iteration: int = 50,
         pf_batch_size: int = 256,
+        field_warmup_updates: int = 1000,
         train_field: bool | None = None,
         features: str = "policy",
         demos: str | os.PathLike | Sequence[Trajectory] | None = None,
@@ -267,6 +270,7 @@ class PFGRPO(IterationLearner):
         self.max_grad_norm, self.kl_coef, self.ent_coef = max_grad_norm, kl_coef, ent_coef
         self.temperature = temperature
         self.pf_updates_per_iteration, self.pf_batch_size = pf_updates_per_iteration, pf_batch_size
+        self.field_warmup_updates = int(field_warmup_updates)
         self.train_field = train_field
         self.features = features
         self.field_kwargs = dict(field_kwargs or {})
@@ -540,9 +544,14 @@ class PFGRPO(IterationLearner):
         if self.kl_coef > 0 and self.reference_policy is None:
             self.reference_policy = copy.deepcopy(self.policy).requires_grad_(False)
         callback.on_training_start(locals(), globals())
+        warmup = {}
+        if self.trains_field:
+            warmup = self.warm_up_field(self.field_warmup_updates, self.pf_batch_size, self._encoder())
         while self.num_timesteps < total_timesteps:
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             episodes, stats, advantages, metrics = self.collect_and_score()
+            metrics.update(warmup)
+            warmup = {}
             with _timed(metrics, "policy_update"):
                 metrics.update(self.train(episodes, advantages, stats))
             metrics.update(stats.as_dict())
