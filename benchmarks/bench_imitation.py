@@ -174,12 +174,11 @@ def run_reference_arm(dataset: Dataset, seed: int) -> dict:
     }
 
 
-def run_one(dataset: Dataset, arm: str, seed: int) -> Path:
-    from pfrl_gym.zoo.provenance import git_commit
-
+def run_one(dataset: Dataset, arm: str, seed: int, commit: str) -> Path:
+    """One run and its record; ``commit``: the code the workers imported (read once, when the suite starts)."""
     collect(dataset)
     record = run_reference_arm(dataset, seed) if arm == "reference" else run_library_arm(dataset, arm, seed)
-    record.update({"dataset": asdict(dataset), "arm": arm, "seed": seed, "commit": git_commit(BENCHMARK_DIR)})
+    record.update({"dataset": asdict(dataset), "arm": arm, "seed": seed, "commit": commit})
     path = record_path(dataset, arm, seed)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=1))
@@ -310,6 +309,9 @@ def main() -> None:
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()
     if not args.report_only:
+        from pfrl_gym.zoo.provenance import git_commit
+
+        commit = git_commit(BENCHMARK_DIR)
         datasets = [d for g in args.groups for d in GROUPS[g]]
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
@@ -322,7 +324,7 @@ def main() -> None:
                 for arm in args.arms
                 if args.force or not record_path(d, arm, seed).exists()
             ]
-            futures = {pool.submit(run_one, *job): job for job in todo}
+            futures = {pool.submit(run_one, *job, commit): job for job in todo}
             for future in as_completed(futures):
                 dataset, arm, seed = futures[future]
                 try:
