@@ -227,3 +227,21 @@ def test_an_untrained_bc_field_is_warmed_up_by_the_online_algorithm_that_reads_i
     )  # fmt: skip
     grpo.learn(1, log_interval=0)
     assert grpo.progress_field.num_updates == 0  # plain GRPO does no field work
+
+
+def test_execution_options_reach_the_offline_evaluation_env_and_are_refused_online():
+    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.config import resolve_config
+    from pfrl_gym.zoo.errors import ZooError
+    from pfrl_gym.zoo.train import env_setup
+
+    spec = get_algo("bc")
+    config = resolve_config(spec, POINT_REACH, overrides={"execute_steps": 2})
+    env = env_setup(spec, POINT_REACH, config).make()
+    assert env.execute_steps == 2 and env.temporal_ensemble is None
+    config = resolve_config(spec, POINT_REACH, overrides={"temporal_ensemble": 0.01})
+    assert env_setup(spec, POINT_REACH, config).make().temporal_ensemble == 0.01
+    with pytest.raises(ZooError, match="does not apply"):
+        resolve_config(get_algo("pf_grpo"), POINT_REACH, overrides={"execute_steps": 2})
+    with pytest.raises(ZooError, match="execute_steps"):
+        env_setup(spec, POINT_REACH, resolve_config(spec, POINT_REACH, overrides={"execute_steps": 9})).make()
