@@ -348,23 +348,30 @@ class PFAWR(BaseAlgorithm):
             self.num_timesteps += 1
             self._n_updates += 1
             last = self.num_timesteps >= total_timesteps
-            if last:
+            if last:  # recorded before the callbacks: the step's one row (an evaluation's or ours) holds them
                 metrics.update(self.finish_training())
+                metrics.update(self._diagnostics_now())
+                self._record(metrics)
                 finished = True
             if not self._on_step(callback, metrics):
                 break
-            if self.diagnostics_interval and (self.num_timesteps % self.diagnostics_interval == 0 or last):
-                metrics.update(self.validation_metrics())
-                if self.progress_field.num_updates:
-                    metrics.update(self.diagnostics())
-            if log_interval and (self.num_timesteps % log_interval == 0 or last):
-                self._log(metrics)
+            if not last:
+                if self.diagnostics_interval and self.num_timesteps % self.diagnostics_interval == 0:
+                    metrics.update(self._diagnostics_now())
+                if log_interval and self.num_timesteps % log_interval == 0:
+                    self._log(metrics)
         if not finished:
-            final = self.finish_training()
-            if final:
-                self._log(final)
+            self._record(self.finish_training())
         callback.on_training_end()
+        if self.logger.name_to_value:  # the last step's records, where no evaluation wrote them out
+            self.logger.dump(step=self.num_timesteps)
         return self
+
+    def _diagnostics_now(self) -> dict[str, float]:
+        metrics = self.validation_metrics()
+        if self.progress_field.num_updates:
+            metrics.update(self.diagnostics())
+        return metrics
 
     def finish_training(self) -> dict[str, float]:
         """After the last policy step: ``final_field_updates`` of the field, then the std calibration.
@@ -396,12 +403,15 @@ class PFAWR(BaseAlgorithm):
         trajectories = [Trajectory(obs, ok, task) for obs, ok, task in stored]
         return progress_diagnostics(self.progress_field, trajectories, self.encoder)
 
-    def _log(self, metrics: dict[str, float]) -> None:
+    def _record(self, metrics: dict[str, float]) -> None:
         for key, value in metrics.items():
             self.logger.record(key, value)
         self.logger.record("train/n_updates", self._n_updates)
         self.logger.record("train/learning_rate", self.lr_schedule(self._current_progress_remaining))
         self.logger.record("time/gradient_steps", self.num_timesteps)
+
+    def _log(self, metrics: dict[str, float]) -> None:
+        self._record(metrics)
         self.logger.dump(step=self.num_timesteps)
 
     # -------------------------------------------------------------- persistence
