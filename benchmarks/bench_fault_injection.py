@@ -4,8 +4,8 @@
 
 A PF-GRPO run on PointReach (small groups, a checkpoint every 800 env steps) is trained once
 without interruption. The same run is then started again and SIGKILLed ``--kills`` times, each
-time after a random delay (uniform in 0.5-6 s, so kills land during set-up, rollouts, updates
-and checkpoint writes alike), and resumed with ``pfrl-zoo train --resume`` after each kill until it
+time after a random delay (uniform in 10-50% of the uninterrupted run's wall time, so kills land
+during set-up, rollouts, updates and checkpoint writes alike), and resumed with ``pfrl-zoo train --resume`` after each kill until it
 finishes. Checked at the end: every ``progress.csv`` row is there once, in order, and equal to the
 uninterrupted run's (time columns aside); the final model and every kept checkpoint load; no lock
 file is left behind.
@@ -32,9 +32,11 @@ from _report import write_report  # noqa: E402
 ENV = "pfrl_gym/PointReach-v0"
 ENV_NAME = "pfrl_gym-PointReach-v0"
 TOTAL = 8000
-TRAIN = ["train", "--algo", "pf_grpo", "--env", ENV, "--seed", "0", "--eval-freq", "-1", "--save-freq", "800",
-         "-n", str(TOTAL), "-params", "n_groups:2", "group_size:2", "pf_updates_per_iteration:2", "batch_size:64",
-         "n_epochs:1", "n_demos:4", "policy_kwargs:dict(trunk='mlp',mlp_hidden=[32,32])"]  # fmt: skip
+TRAIN = [
+    "train", "--algo", "pf_grpo", "--env", ENV, "--seed", "0", "--eval-freq", "-1", "--save-freq", "800",
+    "-n", str(TOTAL), "-params", "n_groups:2", "group_size:2", "pf_updates_per_iteration:2", "batch_size:64",
+    "n_epochs:1", "n_demos:4", "field_warmup_updates:0", "policy_kwargs:dict(trunk='mlp',mlp_hidden=[32,32])",
+]  # fmt: skip
 
 
 def zoo(args: list[str], cwd: Path) -> subprocess.Popen:
@@ -46,6 +48,8 @@ def zoo(args: list[str], cwd: Path) -> subprocess.Popen:
 
 
 def rows(run: Path) -> list[dict[str, str]]:
+    if not (run / "progress.csv").is_file():
+        return []
     with (run / "progress.csv").open() as file:
         return [{k: v for k, v in row.items() if not k.startswith("time/") or k == "time/total_timesteps"}
                 for row in csv.DictReader(file)]  # fmt: skip
@@ -71,14 +75,14 @@ def main() -> None:
     kills, log = 0, []
     process = zoo(TRAIN, root)
     while kills < args.kills:
-        delay = float(rng.uniform(0.5, 6.0))
+        delay = float(rng.uniform(0.1, 0.5) * uninterrupted_s)
         try:
             code = process.wait(timeout=delay)
         except subprocess.TimeoutExpired:
             os.kill(process.pid, signal.SIGKILL)
             process.wait()
             kills += 1
-            steps = [int(float(r["time/total_timesteps"])) for r in rows(killed)] if killed.is_dir() else []
+            steps = [int(float(r["time/total_timesteps"])) for r in rows(killed)]
             log.append(f"| {kills} | {delay:.1f} | {steps[-1] if steps else 'none yet'} |")
         else:
             assert code == 0, f"a run failed: {process.stderr.read()}"
