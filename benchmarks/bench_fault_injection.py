@@ -6,9 +6,9 @@ A PF-GRPO run on PointReach (small groups, a checkpoint every 800 env steps) is 
 without interruption. The same run is then started again and SIGKILLed ``--kills`` times, each
 time after a random delay (uniform in 10-50% of the uninterrupted run's wall time, so kills land
 during set-up, rollouts, updates and checkpoint writes alike), and resumed with
-``pfrl-zoo train --resume`` after each kill until it finishes. Checked at the end: every ``progress.csv`` row is there once, in order, and equal to the
-uninterrupted run's (time columns aside); the final model and every kept checkpoint load; no lock
-file is left behind.
+``pfrl-zoo train --resume`` after each kill until it finishes. Checked at the end: every
+``progress.csv`` row is there once, in order, and equal to the uninterrupted run's (time columns
+aside); the final model and every kept checkpoint load; no lock file is left behind.
 """
 
 from __future__ import annotations

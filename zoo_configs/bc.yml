@@ -9,7 +9,8 @@
 #   n_demos      scripted-expert episodes collected into the run when neither --dataset nor --demos is given
 #   demo_noise   their Gaussian action-noise std (noisy demos give the field failures to learn from)
 #   env_kwargs   gym.make kwargs of the demo, training and evaluation envs
-# Values and the measurements behind them: benchmarks/zoo_configs.md.
+# Values and the measurements behind them: benchmarks/imitation.md (issue #15: normalised inputs,
+# a 512-wide MLP trunk, lr 3e-4, batches per episode; benchmarks/zoo_configs.md is from the earlier code).
 
 default:
   n_timesteps: 3000
@@ -34,7 +35,7 @@ pfrl_gym/PointReach-v0:
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
-  n_timesteps: 3000      # the PF-AWR budget, for the comparison (door-open: BC 0.82, PF-AWR 0.76)
+  n_timesteps: 3000      # the PF-AWR budget, for the comparison (benchmarks/imitation.md)
   policy: ChunkedPolicy
   chunk_size: 5
   n_demos: 100

@@ -8,7 +8,8 @@
 #   n_demos      scripted-expert episodes collected into the run when neither --dataset nor --demos is given
 #   demo_noise   their Gaussian action-noise std (noisy demos give the field failures to learn from)
 #   env_kwargs   gym.make kwargs of the demo, training and evaluation envs
-# Values and the measurements behind them: benchmarks/zoo_configs.md.
+# Values and the measurements behind them: benchmarks/imitation.md (issue #15: normalised inputs,
+# a 512-wide MLP trunk, lr 3e-4, batches per episode; benchmarks/zoo_configs.md is from the earlier code).
 
 default:
   n_timesteps: 3000
@@ -42,7 +43,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   chunk_size: 5
   n_demos: 100
   demo_noise: 0.3
-  beta: 1.5             # 0.5 / 20: 0.00, 1.5 / 20: 0.64, 1.5 / 5: 1.00 on drawer-open (BC 1.00)
+  beta: 1.5             # measured before issue #15: 0.5 / 20: 0.00, 1.5 / 20: 0.64, 1.5 / 5: 1.00 on drawer-open
   weight_max: 5.0
   batch_size: 256
   learning_rate: !!float 3e-4
