@@ -34,6 +34,7 @@ pfrl_gym/PointReach-v0:
   episodes_per_iteration: 8
   group_size: 1
   gradient_steps_per_iteration: 100
+  field_warmup_updates: 200  # a BC start's untrained field: PointReach needs few updates
   beta: 1.5
   weight_max: 20.0
   batch_size: 256

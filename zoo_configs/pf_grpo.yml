@@ -37,6 +37,7 @@ pfrl_gym/PointReach-v0:
   batch_size: 256
   temperature: 1.0
   pf_updates_per_iteration: 20
+  field_warmup_updates: 200  # a BC start's untrained field: PointReach needs few updates
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}
 
