@@ -348,7 +348,7 @@ def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainR
         setup = env_setup(spec, options.env_id, run.config)
         for checkpoint in checkpoints:
             try:
-                model = _load_checkpoint(spec, checkpoint, setup, options, run)
+                model = _load_checkpoint(spec, checkpoint, setup, options)
                 break
             except (ZooError, ValueError, OSError, KeyError, RuntimeError, EOFError) as error:
                 message = f"skipping {checkpoint.model_path.name}: it does not load ({failure_message(error)})"
@@ -371,9 +371,7 @@ def resume(run_dir: str | os.PathLike, n_timesteps: int | None = None) -> TrainR
             return _learn(model, spec, options, run, setup, resume_step=checkpoint.num_timesteps)
 
 
-def _load_checkpoint(
-    spec: AlgoSpec, checkpoint: Checkpoint, setup: EnvSetup, options: TrainOptions, run: Run
-) -> BaseAlgorithm:
+def _load_checkpoint(spec: AlgoSpec, checkpoint: Checkpoint, setup: EnvSetup, options: TrainOptions) -> BaseAlgorithm:
     """The model of ``checkpoint`` (and its replay buffer), checked to hold the recorded step count."""
     env = setup.env_id if spec.env_input == "env_id" else None  # a VecEnv is set after the logs are cut back
     model = spec.algo_class.load(checkpoint.model_path, env=env, device=options.device)
