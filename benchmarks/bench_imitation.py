@@ -8,6 +8,8 @@ action noise, so part of them fail):
 - ``bc``: ``pfrl-zoo train --algo bc`` with the zoo config's defaults (zoo_configs/bc.yml);
 - ``bc_success``: the same, imitating the successful demonstrations only (``imitate_failures: false``);
 - ``pf_awr``: ``pfrl-zoo train --algo pf_awr`` with its defaults (zoo_configs/pf_awr.yml);
+- ``pf_awr_failures``: the same, also imitating the failed demonstrations, weighted by their
+  ``A_prog`` (``imitate_failures: true``), as eq. offline_awbc reads;
 - ``reference``: benchmarks/reference_bc.py, a 40-line MLP learner outside the library.
 
 Each is evaluated deterministically and (the library's Gaussian policies) with sampled actions on
@@ -37,8 +39,21 @@ from _report import BENCHMARK_DIR, write_report  # noqa: E402
 RECORDS = BENCHMARK_DIR / "imitation" / "records"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
-ARMS = ("bc", "bc_success", "pf_awr", "reference")
-ARM_LABELS = {"bc": "BC", "bc_success": "BC (successes only)", "pf_awr": "PF-AWR", "reference": "reference MLP"}
+ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_failures", "reference")
+ARM_LABELS = {
+    "bc": "BC",
+    "bc_success": "BC (successes only)",
+    "pf_awr": "PF-AWR",
+    "pf_awr_failures": "PF-AWR (failures imitated)",
+    "reference": "reference MLP",
+}
+# the library arms: (algorithm, hyperparameters over the zoo config's)
+LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
+    "bc": ("bc", {}),
+    "bc_success": ("bc", {"imitate_failures": False}),
+    "pf_awr": ("pf_awr", {}),
+    "pf_awr_failures": ("pf_awr", {"imitate_failures": True}),
+}
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
 
 
@@ -107,8 +122,7 @@ def run_library_arm(dataset: Dataset, arm: str, seed: int) -> dict:
     from pfrl_gym.zoo.train import env_setup, train
 
     th.set_num_threads(1)
-    algo = "pf_awr" if arm == "pf_awr" else "bc"
-    hyperparams = {"imitate_failures": False} if arm == "bc_success" else {}
+    algo, hyperparams = LIBRARY_ARMS[arm]
     options = TrainOptions(
         algo=algo,
         env_id=dataset.env_id,
@@ -140,6 +154,7 @@ def run_library_arm(dataset: Dataset, arm: str, seed: int) -> dict:
         "gradient_steps": int(result.model.num_timesteps),
         "action_std": None if std is None else float(std.mean()),
         "episodes": len(seeds),
+        "hyperparams": hyperparams,
     }
 
 
