@@ -14,6 +14,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import pfrl_gym  # noqa: F401  (registers env ids)
 from pfrl_gym.algos.chunk_data import chunk_actions, collect_expert_chunks
 from pfrl_gym.algos.policies import ChunkedPolicy
+from pfrl_gym.algos.trunks import ContextEmbedding, ObservationLayout
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 from pfrl_gym.wrappers.instruction import InstructionWrapper, flatten_observations, tokenize_instruction
 
@@ -167,6 +168,18 @@ def test_task_index_observations(trunk):
     th.testing.assert_close(policy.features({"state": state, "task": task[:, None].astype(np.float32)}), features)
     swapped = policy.features({"state": state, "task": (task + 1) % 3})
     assert not th.allclose(swapped, features)
+
+
+def test_pooled_context_is_the_mean_of_the_non_padding_embeddings():
+    layout = ObservationLayout.from_space(make_env().observation_space)
+    embedding = ContextEmbedding(layout, 8)
+    tokens = th.as_tensor(np.stack([tokenize_instruction("reach the goal"), tokenize_instruction("push")]))
+    tokens = th.cat([tokens, th.zeros(1, tokens.shape[1], dtype=th.long)])  # a row of padding only
+    embedded, keep = embedding(tokens)
+    keep = keep.unsqueeze(-1).float()
+    expected = (embedded * keep).sum(dim=1) / keep.sum(dim=1).clamp(min=1.0)
+    th.testing.assert_close(embedding.pooled(tokens), expected)
+    assert th.all(embedding.pooled(tokens)[2] == 0)
 
 
 def test_box_observations_and_flat_form_coincide():
