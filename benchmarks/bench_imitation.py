@@ -10,6 +10,8 @@ action noise, so part of them fail):
 - ``pf_awr``: ``pfrl-zoo train --algo pf_awr`` with its defaults (zoo_configs/pf_awr.yml);
 - ``pf_awr_failures``: the same, also imitating the failed demonstrations, weighted by their
   ``A_prog`` (``imitate_failures: true``), as eq. offline_awbc reads;
+- ``bc_transformer``: ``bc`` with the transformer trunk (``policy_kwargs: {trunk: transformer}``,
+  d_model 128, 2 layers; about 25 times the MLP's cost per step, benchmarks/bc_speed.md);
 - ``reference``: benchmarks/reference_bc.py, a 40-line MLP learner outside the library.
 
 Each is evaluated deterministically and (the library's Gaussian policies) with sampled actions on
@@ -39,12 +41,13 @@ from _report import BENCHMARK_DIR, write_report  # noqa: E402
 RECORDS = BENCHMARK_DIR / "imitation" / "records"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
-ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_failures", "reference")
+ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_failures", "bc_transformer", "reference")
 ARM_LABELS = {
     "bc": "BC",
     "bc_success": "BC (successes only)",
     "pf_awr": "PF-AWR",
     "pf_awr_failures": "PF-AWR (failures imitated)",
+    "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
 }
 # the library arms: (algorithm, hyperparameters over the zoo config's)
@@ -53,6 +56,7 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "bc_success": ("bc", {"imitate_failures": False}),
     "pf_awr": ("pf_awr", {}),
     "pf_awr_failures": ("pf_awr", {"imitate_failures": True}),
+    "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
 }
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
 
