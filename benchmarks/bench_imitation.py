@@ -10,6 +10,8 @@ action noise, so part of them fail):
 - ``pf_awr``: ``pfrl-zoo train --algo pf_awr`` with its defaults (zoo_configs/pf_awr.yml);
 - ``pf_awr_failures``: the same, also imitating the failed demonstrations, weighted by their
   ``A_prog`` (``imitate_failures: true``), as eq. offline_awbc reads;
+- ``pf_awr_beta05``: that, at the paper's temperature and clip (``beta: 0.5``, ``weight_max: 20``;
+  the zoo config has 1.5 and 5);
 - ``bc_transformer``: ``bc`` with the transformer trunk (``policy_kwargs: {trunk: transformer}``,
   d_model 128, 2 layers; about 25 times the MLP's cost per step, benchmarks/bc_speed.md);
 - ``reference``: benchmarks/reference_bc.py, a 40-line MLP learner outside the library.
@@ -41,12 +43,13 @@ from _report import BENCHMARK_DIR, write_report  # noqa: E402
 RECORDS = BENCHMARK_DIR / "imitation" / "records"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
-ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_failures", "bc_transformer", "reference")
+ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_failures", "pf_awr_beta05", "bc_transformer", "reference")
 ARM_LABELS = {
     "bc": "BC",
     "bc_success": "BC (successes only)",
     "pf_awr": "PF-AWR",
     "pf_awr_failures": "PF-AWR (failures imitated)",
+    "pf_awr_beta05": "PF-AWR (failures imitated, beta 0.5, clip 20)",
     "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
 }
@@ -56,6 +59,7 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "bc_success": ("bc", {"imitate_failures": False}),
     "pf_awr": ("pf_awr", {}),
     "pf_awr_failures": ("pf_awr", {"imitate_failures": True}),
+    "pf_awr_beta05": ("pf_awr", {"imitate_failures": True, "beta": 0.5, "weight_max": 20.0}),
     "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
 }
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
