@@ -1,6 +1,7 @@
 """How much GRPO signal an SFT start gives at each rollout temperature (issue #16): writes benchmarks/rollout_temperature.md.
 
     python benchmarks/bench_rollout_temperature.py [--temperatures 0.25 0.5 1.0] [--starts 10] [--jobs 2]
+    python benchmarks/bench_rollout_temperature.py --runs RUN_DIR [RUN_DIR ...] --output NAME.md
 
 GRPO learns only from groups whose rollouts disagree: a group of ``G = 8`` rollouts from one start
 that all fail (or all succeed) has ``A_GRPO = 0``. A deterministic BC policy can succeed often
@@ -10,6 +11,7 @@ candidate (benchmarks/mw-ft/selection.md: BC seed 0 from 10 demos at noise 0.3, 
 the imitation cache; run benchmarks/select_mw_ft.py first) this runs ``--starts`` groups of 8
 sampled rollouts from variations the demos did not cover (10, 11, ...) at each temperature, and
 reports the success rate of the rollouts and the fraction of groups with mixed outcomes.
+``--runs`` measures given run folders instead (any env; starts from reset seed 10 on).
 """
 
 from __future__ import annotations
@@ -83,27 +85,31 @@ def main() -> None:
     parser.add_argument("--demos", type=int, default=10)
     parser.add_argument("--noise", type=float, default=0.3)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--runs", nargs="+", default=None, help="run folders to measure instead of mw-ft's")
+    parser.add_argument("--output", default="rollout_temperature.md", help="report file under benchmarks/")
     args = parser.parse_args()
-    records = [json.loads(p.read_text()) for p in sorted(RECORDS.glob(f"*_{args.demos}x{args.noise}.json"))]
-    chosen = [r for r in records if LOW <= r["deterministic"] <= HIGH]
-    jobs = [(r, t) for r in chosen for t in args.temperatures]
+    if args.runs:
+        starts = {Path(run).name: (Path(run), "—") for run in args.runs}
+    else:
+        records = [json.loads(p.read_text()) for p in sorted(RECORDS.glob(f"*_{args.demos}x{args.noise}.json"))]
+        starts = {
+            r["task"]: (start_run(r["task"], args.demos, args.noise), f"{r['deterministic']:.2f}")
+            for r in records
+            if LOW <= r["deterministic"] <= HIGH
+        }
+    jobs = [(name, t) for name in starts for t in args.temperatures]
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
-        futures = [
-            pool.submit(group_outcomes, str(start_run(r["task"], args.demos, args.noise)), t, args.starts)
-            for r, t in jobs
-        ]
+        futures = [pool.submit(group_outcomes, str(starts[name][0]), t, args.starts) for name, t in jobs]
         outcomes = [np.asarray(f.result(), dtype=bool) for f in futures]
     header = " | ".join(f"T = {t:g}: success / mixed groups" for t in args.temperatures)
-    lines = [f"| task | deterministic (50 variations) | {header} |", "|---|---|" + "---|" * len(args.temperatures)]
+    lines = [f"| start | deterministic (50 variations) | {header} |", "|---|---|" + "---|" * len(args.temperatures)]
     table: dict[str, list[str]] = {}
     totals: dict[float, list[np.ndarray]] = {t: [] for t in args.temperatures}
-    for (record, temperature), groups in zip(jobs, outcomes, strict=True):
+    for (name, temperature), groups in zip(jobs, outcomes, strict=True):
         mixed = groups.any(axis=1) & ~groups.all(axis=1)
         totals[temperature].append(groups)
-        table.setdefault(record["task"], [f"{record['deterministic']:.2f}"]).append(
-            f"{groups.mean():.2f} / {mixed.mean():.2f}"
-        )
+        table.setdefault(name, [starts[name][1]]).append(f"{groups.mean():.2f} / {mixed.mean():.2f}")
     lines += [f"| {task} | " + " | ".join(cells) + " |" for task, cells in table.items()]
     summary = []
     for t, groups in totals.items():
@@ -113,7 +119,7 @@ def main() -> None:
     lines.append("| **all** | | " + " | ".join(summary) + " |")
     body = __doc__.split("\n\n", 2)[2].strip()
     body += f"\n\n{args.starts} starts x {GROUP_SIZE} rollouts per task and temperature:\n\n" + "\n".join(lines)
-    write_report("rollout_temperature.md", "Rollout temperature: how many GRPO groups carry signal", body)
+    write_report(args.output, "Rollout temperature: how many GRPO groups carry signal", body)
 
 
 if __name__ == "__main__":
