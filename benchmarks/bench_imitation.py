@@ -7,10 +7,11 @@ action noise, so part of them fail):
 
 - ``bc``: ``pfrl-zoo train --algo bc`` with the zoo config's defaults (zoo_configs/bc.yml);
 - ``bc_success``: the same, imitating the successful demonstrations only (``imitate_failures: false``);
-- ``pf_awr``: ``pfrl-zoo train --algo pf_awr`` with its defaults (zoo_configs/pf_awr.yml);
-- ``pf_awr_failures``: the same, also imitating the failed demonstrations, weighted by their
-  ``A_prog`` (``imitate_failures: true``), as eq. offline_awbc reads;
-- ``pf_awr_beta05``: that, at the paper's temperature and clip (``beta: 0.5``, ``weight_max: 20``;
+- ``pf_awr``: ``pfrl-zoo train --algo pf_awr`` with its defaults (zoo_configs/pf_awr.yml): every
+  demonstration imitated, weighted by ``exp(A_prog / beta)``, as eq. offline_awbc reads;
+- ``pf_awr_success``: the same, imitating the successful demonstrations only (``imitate_failures:
+  false``, the default before this benchmark measured it);
+- ``pf_awr_beta05``: ``pf_awr`` at the paper's temperature and clip (``beta: 0.5``, ``weight_max: 20``;
   the zoo config has 1.5 and 5);
 - ``bc_transformer``: ``bc`` with the transformer trunk (``policy_kwargs: {trunk: transformer}``,
   d_model 128, 2 layers; about 25 times the MLP's cost per step, benchmarks/bc_speed.md);
@@ -43,13 +44,13 @@ from _report import BENCHMARK_DIR, write_report  # noqa: E402
 RECORDS = BENCHMARK_DIR / "imitation" / "records"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
-ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_failures", "pf_awr_beta05", "bc_transformer", "reference")
+ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_success", "pf_awr_beta05", "bc_transformer", "reference")
 ARM_LABELS = {
     "bc": "BC",
     "bc_success": "BC (successes only)",
     "pf_awr": "PF-AWR",
-    "pf_awr_failures": "PF-AWR (failures imitated)",
-    "pf_awr_beta05": "PF-AWR (failures imitated, beta 0.5, clip 20)",
+    "pf_awr_success": "PF-AWR (successes only)",
+    "pf_awr_beta05": "PF-AWR (beta 0.5, clip 20)",
     "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
 }
@@ -58,8 +59,8 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "bc": ("bc", {}),
     "bc_success": ("bc", {"imitate_failures": False}),
     "pf_awr": ("pf_awr", {}),
-    "pf_awr_failures": ("pf_awr", {"imitate_failures": True}),
-    "pf_awr_beta05": ("pf_awr", {"imitate_failures": True, "beta": 0.5, "weight_max": 20.0}),
+    "pf_awr_success": ("pf_awr", {"imitate_failures": False}),
+    "pf_awr_beta05": ("pf_awr", {"beta": 0.5, "weight_max": 20.0}),
     "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
 }
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")

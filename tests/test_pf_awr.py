@@ -59,7 +59,10 @@ def test_pf_awr_beats_bc_on_half_noisy_demos(point_reach_demos):
         bc = PFAWR(
             "ChunkedPolicy", state_env(), point_reach_demos, beta=None, pf_updates_per_step=0, seed=seed, **common
         )
-        awr = PFAWR("ChunkedPolicy", state_env(), point_reach_demos, beta=0.5, seed=seed, **common)
+        # the failures here are near-random actions (noise 3.0): PF-AWR leaves them out
+        awr = PFAWR(
+            "ChunkedPolicy", state_env(), point_reach_demos, beta=0.5, imitate_failures=False, seed=seed, **common
+        )
         results[seed] = [deterministic_success(model.learn(600, log_interval=0)) for model in (bc, awr)]
     # measured: seed 0 BC 0.39 / PF-AWR 0.59, seed 1 BC 0.34 / PF-AWR 0.71 (5 seeds: 0.43 vs 0.69 mean)
     for bc_success, awr_success in results.values():
@@ -67,7 +70,7 @@ def test_pf_awr_beats_bc_on_half_noisy_demos(point_reach_demos):
     assert np.mean([awr - bc for bc, awr in results.values()]) > 0.15, results
 
 
-def test_failed_demonstrations_train_the_field_but_are_not_imitated(point_reach_demos):
+def test_failed_demonstrations_are_imitated_unless_left_out(point_reach_demos):
     demos = point_reach_demos[:12]
     assert any(not t.success for t in demos) and any(t.success for t in demos)
     rng = np.random.default_rng(0)
@@ -80,9 +83,9 @@ def test_failed_demonstrations_train_the_field_but_are_not_imitated(point_reach_
         model = PFAWR("ChunkedPolicy", state_env(), data, beta=0.5, seed=3, **SMALL, **kwargs)
         return torch.cat([p.detach().flatten() for p in model.learn(15, log_interval=0).policy.parameters()])
 
-    # failed actions never enter the loss: scrambling them changes nothing, bit for bit
-    assert torch.equal(trained(demos), trained(scrambled))
-    assert not torch.equal(trained(demos, imitate_failures=True), trained(scrambled, imitate_failures=True))
+    # left out, failed actions never enter the loss: scrambling them changes nothing, bit for bit
+    assert torch.equal(trained(demos, imitate_failures=False), trained(scrambled, imitate_failures=False))
+    assert not torch.equal(trained(demos), trained(scrambled))  # the default imitates them
 
 
 def test_save_load_keeps_policy_and_field(point_reach_demos, tmp_path):
@@ -114,7 +117,14 @@ def test_save_load_keeps_policy_and_field(point_reach_demos, tmp_path):
 
 def test_learn_logs_progress_and_weights(point_reach_demos):
     model = PFAWR(
-        "ChunkedPolicy", state_env(), point_reach_demos[:10], beta=0.5, diagnostics_interval=10, seed=0, **SMALL
+        "ChunkedPolicy",
+        state_env(),
+        point_reach_demos[:10],
+        beta=0.5,
+        imitate_failures=False,
+        diagnostics_interval=10,
+        seed=0,
+        **SMALL,
     )
     recorder = Recorder()
     model.set_logger(Logger(None, [recorder]))

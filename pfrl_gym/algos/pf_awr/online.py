@@ -59,7 +59,8 @@ class PFAWROnline(PFAWR, IterationLearner):
     continues as it is (no rechunking), and imitation targets are the actions that really ran.
 
     Failed rollouts always train the field (and, through its prototypes, score against the
-    task prototype), but are not imitated by default (``imitate_failures=False``, as offline).
+    task prototype), but are not imitated by default (``imitate_failures=False``; offline PF-AWR
+    imitates its failed demonstrations, which are expert actions with unlucky noise).
     Measured on PointReach (H = 2) from BC on 10 clean demos for 150 steps (deterministic
     success 0.11 / 0.07 / 0.08 on 100 held-out starts, seeds 0 / 1 / 2), 8 sampled rollouts and
     100 steps per iteration, beta 1.5: imitating failures with their prototype-goal weights

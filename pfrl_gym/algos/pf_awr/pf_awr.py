@@ -44,14 +44,17 @@ class PFAWR(BaseAlgorithm):
     ``L_off = E[min(exp(A_prog_t / beta), weight_max) * l_policy(o_t, l, a_{t:t+H-1})]``
 
     with ``A_prog`` of eq. progress_advantage (own terminal as the goal; prototypes are
-    anchored on the successful demonstrations). Failed demonstrations train the field but,
-    by default, are not imitated (``imitate_failures``): offline their only goal is the task
-    prototype (METHOD.md prescribes it for online failures), and no field loss measures
-    states against it. Measured on half-noisy PointReach (tests/test_pf_awr.py setting):
-    the prototype-goal ``A_prog`` of failed demonstrations correlated 0.07-0.23 with their
-    true progress (own-terminal ``A_prog`` of noisy successes: 0.8), and imitating failures
-    with those weights made PF-AWR degrade with training (deterministic success 0.70 at
-    500 steps, 0.48 at 1000; without them 0.70 and 0.70, BC 0.39 and 0.52).
+    anchored on the successful demonstrations). As the equation reads, failed demonstrations
+    are imitated too, weighted by their ``A_prog`` towards the task prototype
+    (``imitate_failures``, default on). Measured in benchmarks/imitation.md (3 seeds each):
+    where the failures are the expert's own actions with unlucky noise (Meta-World and ALOHA
+    demos at noise 0.14-0.3), imitating them raised PF-AWR's mean over six datasets from 0.37
+    to 0.41 (shelf-place, 5 of 10 demos failed: 0.16 -> 0.36; ALOHA transfer-cube 0.69 -> 0.96)
+    and lowered it where one or two long failures sit among many successes (pick-place-wall
+    0.35 -> 0.19, assembly 0.59 -> 0.46). Where failures are near-random actions (PointReach
+    at action noise 3.0, tests/test_pf_awr.py) leave them out (``imitate_failures=False``):
+    their prototype-goal ``A_prog`` correlated only 0.07-0.23 with their true progress, and
+    imitating them made PF-AWR degrade with training.
     ``beta=None`` gives weight 1 to every demonstration: plain behaviour cloning of the
     whole dataset (``imitate_failures=False``: of its successes) through the same code path.
     BC's loss does not read the field, so by default BC trains no field at all (it was 70% of
@@ -96,7 +99,7 @@ class PFAWR(BaseAlgorithm):
     :param normalize_weights: divide the clipped weights by their batch mean, so the policy's
         effective learning rate matches BC's (the paper uses the raw weights: default off).
     :param imitate_failures: also imitate failed demonstrations (PF-AWR: weighted by their
-        ``A_prog`` towards the task prototype); ``None``: yes for BC, no for PF-AWR.
+        ``A_prog`` towards the task prototype). BC with ``imitate_failures=False`` is success-only BC.
     :param max_grad_norm: policy gradient clipping.
     :param diagnostics_interval: gradient steps between VOC diagnostics (``progress/voc_*``).
     :param policy_kwargs: :class:`~pfrl_gym.algos.ChunkedPolicy` arguments.
@@ -123,7 +126,7 @@ class PFAWR(BaseAlgorithm):
         features: str = "policy",
         field_kwargs: dict[str, Any] | None = None,
         normalize_weights: bool = False,
-        imitate_failures: bool | None = None,
+        imitate_failures: bool = True,
         max_grad_norm: float = 1.0,
         diagnostics_interval: int = 500,
         policy_kwargs: dict[str, Any] | None = None,
@@ -173,7 +176,7 @@ class PFAWR(BaseAlgorithm):
         self.features = features
         self.field_kwargs = dict(field_kwargs or {})
         self.normalize_weights = normalize_weights
-        self.imitate_failures = is_bc if imitate_failures is None else bool(imitate_failures)
+        self.imitate_failures = bool(imitate_failures)
         self.max_grad_norm = max_grad_norm
         self.diagnostics_interval = diagnostics_interval
         self.progress_field: ProgressField
