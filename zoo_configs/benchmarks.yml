@@ -34,7 +34,7 @@ mw-dev:
   seeds: [0, 1, 2]
   demos: 10
   demo_noise: 0.3
-  offline_steps: 1500
+  offline_steps: 3000      # the bc / pf_awr zoo configs' budget (benchmarks/imitation.md measures it)
   online_steps: 32000      # two iterations of 32 full 500-step episodes when nothing succeeds
   curve_points: 2          # evaluations (each of the 50 variations) cost as much env time as training
 
@@ -46,11 +46,11 @@ aloha:
     - pfrl_gym/AlohaTransferCube-v0
     - pfrl_gym/AlohaInsertion-v0
   seeds: [0, 1, 2]
-  demos: 10
+  demos: 50                # at 10 demos every arm scored 0.00; at 50, BC 0.88 / 0.29 (benchmarks/imitation.md)
   demo_noise:              # measured on 10 episodes from seed 1000: transfer 0.8 at 0.3; insertion 0.9 at
     pfrl_gym/AlohaTransferCube-v0: 0.3   # 0.12, 0.4 at 0.13, 0.5 at 0.14, 0.1 at 0.15, 0 from 0.2
     pfrl_gym/AlohaInsertion-v0: 0.14
-  offline_steps: 1000
+  offline_steps: 3000      # the bc / pf_awr zoo configs' budget
   online_steps: 25600      # three iterations of 32 episodes (9600 env steps when all reach the 300-step horizon)
   eval_episodes: 50
   curve_points: 2
@@ -69,7 +69,7 @@ mt10:
   # could not tell the tasks apart, and it would not be a reference for the other arms.
   demos: 100               # for the whole env: seeds 1000..1099 cycle through the tasks, 10 per task
   demo_noise: 0.3
-  offline_steps: 4000      # mw-dev has 1500 for a tenth of this data
+  offline_steps: 10000     # the bc / pf_awr zoo configs' MT10 budget (benchmarks/imitation.md: BC 0.80)
   online_steps: 120000     # three iterations of 10 groups (one per task) x 8 full 500-step episodes when all fail
   curve_points: 1          # one evaluation of the 500 starts costs about as much env time as an iteration
   heldout_episodes: 20     # two noise-free expert episodes per task
