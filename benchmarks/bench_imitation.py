@@ -329,6 +329,7 @@ def main() -> None:
     parser.add_argument("--groups", nargs="+", default=list(GROUPS), choices=list(GROUPS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
+    parser.add_argument("--tasks", nargs="+", default=None, help="only these tasks of the groups (e.g. assembly)")
     parser.add_argument("--force", action="store_true", help="retrain runs that have a record")
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()
@@ -336,7 +337,7 @@ def main() -> None:
         from pfrl_gym.zoo.provenance import git_commit
 
         commit = git_commit(BENCHMARK_DIR)
-        datasets = [d for g in args.groups for d in GROUPS[g]]
+        datasets = [d for g in args.groups for d in GROUPS[g] if args.tasks is None or _short(d.env_id) in args.tasks]
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
             for future in as_completed([pool.submit(collect, d) for d in datasets]):
