@@ -8,7 +8,9 @@ zoo defaults (zoo_configs/bc.yml, seed 0) on the same demonstrations the suite u
 seeds from 1000, action noise 0.3) on every Meta-World v3 task except the four kept for
 independent checks (coffee-push, disassemble, stick-pull, bin-picking), and evaluates it on
 the 50 variations, deterministic and sampled. Tasks whose deterministic success lies in
-[0.2, 0.8] qualify. Records go to benchmarks/mw-ft/selection/ and are reused.
+[0.2, 0.8] qualify; the suite takes the ``SUITE_SIZE`` qualifying tasks whose success is closest
+to 0.5 (most room both to climb and to fall; ties by name). Records go to
+benchmarks/mw-ft/selection/ and are reused.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from bench_imitation import Dataset, collect, run_library_arm  # noqa: E402
 HELD_OUT_TASKS = ("coffee-push", "disassemble", "stick-pull", "bin-picking")
 RECORDS = BENCHMARK_DIR / "mw-ft" / "selection"
 LOW, HIGH = 0.2, 0.8
+SUITE_SIZE = 8
 
 
 def candidate_tasks() -> list[str]:
@@ -50,11 +53,12 @@ def measure(task: str, demos: int, noise: float) -> Path:
 
 
 def report(demos: int, noise: float) -> None:
-    rows, chosen = [], []
+    rows, chosen, qualifying = [], [], []
     for path in sorted(RECORDS.glob(f"*_{demos}x{noise}.json")):
         record = json.loads(path.read_text())
         qualifies = LOW <= record["deterministic"] <= HIGH
         chosen += [record["task"]] if qualifies else []
+        qualifying += [(abs(record["deterministic"] - 0.5), record["task"])] if qualifies else []
         rows.append(
             f"| {record['task']} | {record['deterministic']:.2f} | {record['sampled']:.2f} | "
             f"{'yes' if qualifies else ''} |"
@@ -63,6 +67,9 @@ def report(demos: int, noise: float) -> None:
     body += f"\n\n{demos} demonstrations per task at noise {noise}; BC seed 0, 50 variations.\n\n"
     body += "| task | BC deterministic | BC sampled | in [0.2, 0.8] |\n|---|---|---|---|\n" + "\n".join(rows)
     body += f"\n\nQualifying ({len(chosen)}): {', '.join(chosen) or 'none'}."
+    suite = sorted(task for _, task in sorted(qualifying)[:SUITE_SIZE])
+    measured = len(rows)
+    body += f"\n\nThe suite's {SUITE_SIZE} (closest to 0.5 of the {measured} tasks measured): {', '.join(suite)}."
     write_report("mw-ft/selection.md", "mw-ft: Meta-World tasks whose SFT start is competent but not finished", body)
 
 
