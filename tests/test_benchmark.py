@@ -23,6 +23,16 @@ def test_the_issue_suites_are_defined_and_valid():
         assert suite.seeds and suite.tasks
     assert len(load_suite("mw-dev").tasks) == 4
     assert load_suite("mt10").tasks == ("pfrl_gym/MetaWorld-MT10-v3",)  # ONE policy on the ten tasks
+    fine_tuning = load_suite("mw-ft")  # issue #16: >= 8 tasks, >= 20 iterations of 16k env steps, >= 6 points
+    assert len(fine_tuning.tasks) >= 8 and fine_tuning.online_steps >= 320_000 and fine_tuning.curve_points >= 6
+    assert {"bc_grpo", "bc_pf_grpo", "pf_awr_pf_grpo", "pf_awr_online", "ppo_dense"} <= set(fine_tuning.arms)
+
+
+def test_the_independent_check_tasks_are_in_no_suite():
+    kept_apart = ("coffee-push", "disassemble", "stick-pull", "bin-picking")
+    for name in list_suites():
+        for task in load_suite(name).tasks:
+            assert not any(f"MetaWorld-{kept}-v3" in task for kept in kept_apart), (name, task)
 
 
 def test_parents_are_added_and_order_follows_the_protocol():

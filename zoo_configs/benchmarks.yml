@@ -73,3 +73,27 @@ mt10:
   online_steps: 120000     # three iterations of 10 groups (one per task) x 8 full 500-step episodes when all fail
   curve_points: 1          # one evaluation of the 500 starts costs about as much env time as an iteration
   heldout_episodes: 20     # two noise-free expert episodes per task
+
+mw-ft:
+  description: >
+    The paper's regime on Meta-World: online fine-tuning from an SFT start that is competent but not
+    finished. The tasks are those whose BC start (10 demos at noise 0.3, seed 0) succeeds 20-80% of the
+    time, the 8 closest to 0.5, chosen by benchmarks/select_mw_ft.py (benchmarks/mw-ft/selection.md;
+    coffee-push, disassemble, stick-pull and bin-picking are never candidates). Every online arm gets
+    at least 20 iterations.
+  tasks:
+    - pfrl_gym/MetaWorld-assembly-v3
+    - pfrl_gym/MetaWorld-basketball-v3
+    - pfrl_gym/MetaWorld-box-close-v3
+    - pfrl_gym/MetaWorld-coffee-pull-v3
+    - pfrl_gym/MetaWorld-hand-insert-v3
+    - pfrl_gym/MetaWorld-lever-pull-v3
+    - pfrl_gym/MetaWorld-peg-insert-side-v3
+    - pfrl_gym/MetaWorld-peg-unplug-side-v3
+  seeds: [0, 1, 2]
+  arms: [bc, pf_awr, bc_grpo, bc_pf_grpo, pf_awr_pf_grpo, pf_awr_online, ppo_dense]
+  demos: 10
+  demo_noise: 0.3
+  offline_steps: 3000
+  online_steps: 320000     # 20 iterations of 4 groups x 8 full 500-step episodes when all fail; more when they succeed
+  curve_points: 6
