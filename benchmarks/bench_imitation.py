@@ -42,6 +42,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import BENCHMARK_DIR, write_report  # noqa: E402
 
 RECORDS = BENCHMARK_DIR / "imitation" / "records"
+#: the analysis of the results, written by hand (appended to the report as it is)
+NOTES = BENCHMARK_DIR / "imitation" / "notes.md"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
 ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_success", "pf_awr_beta05", "bc_transformer", "reference")
@@ -320,6 +322,8 @@ def write(groups: list[str], seeds: list[int], jobs: int) -> None:
     tables = [table for group in GROUPS if (table := group_table(group))]
     body = __doc__.split("\n\n", 2)[2].strip() + "\n\n" + goals() + "\n\n" + "\n\n".join(tables)
     body += f"\n\nThis run: groups {' '.join(groups)}, seeds {' '.join(map(str, seeds))}, {jobs} runs at a time."
+    if NOTES.is_file():
+        body += "\n\n## What the numbers say (written by hand, benchmarks/imitation/notes.md)\n\n" + NOTES.read_text()
     write_report("imitation.md", "Imitation (SFT): the library's BC and PF-AWR against a plain reference learner", body)
 
 
