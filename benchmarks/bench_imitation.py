@@ -260,10 +260,9 @@ def group_table(group: str) -> str:
             seconds = np.mean([r["train_seconds"] for r in runs])
             cells.append(f"**{_cell(det)}**{sampled} (n={len(runs)}; {seconds:.0f} s)")
         lines.append(f"| {_short(env_id)} | " + " | ".join(cells) + " |")
-    if len(envs) > 1:
-        lines.append(
-            "| **mean** | " + " | ".join(f"**{np.mean(means[a]):.2f}**" if means[a] else "—" for a in ARMS) + " |"
-        )
+    if len(envs) > 1:  # a mean over every task, or none (a partial mean would not compare)
+        cells = [f"**{np.mean(means[a]):.2f}**" if len(means[a]) == len(envs) else "—" for a in ARMS]
+        lines.append("| **mean** | " + " | ".join(cells) + " |")
     per_task = _per_task_table(records, envs)
     return "\n".join(lines) + ("\n\n" + per_task if per_task else "")
 
@@ -296,7 +295,7 @@ def _mean(group: str, env_id: str, arm: str, key: str = "deterministic", task: s
 def _verdict(value: float | None, bar: float | None, text: str) -> str:
     if value is None or bar is None:
         return f"- {text}: not measured"
-    return f"- {text}: {value:.2f} vs {bar:.2f}: {'met' if value >= bar - 1e-9 else 'NOT met'}"
+    return f"- {text}: {value:.3f} vs {bar:.3f}: {'met' if value >= bar - 1e-9 else 'NOT met'}"
 
 
 def goals() -> str:
