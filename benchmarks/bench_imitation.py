@@ -14,7 +14,7 @@ action noise, so part of them fail):
 - ``pf_awr_beta05``: ``pf_awr`` at the paper's temperature and clip (``beta: 0.5``, ``weight_max: 20``;
   the zoo config has 1.5 and 5);
 - ``bc_transformer``: ``bc`` with the transformer trunk (``policy_kwargs: {trunk: transformer}``,
-  d_model 128, 2 layers; about 25 times the MLP's cost per step, benchmarks/bc_speed.md);
+  d_model 128, 2 layers; 28 times the MLP's cost per step, benchmarks/bc_speed.md);
 - ``reference``: benchmarks/reference_bc.py, a 40-line MLP learner outside the library.
 
 Each is evaluated deterministically and (the library's Gaussian policies) with sampled actions on
@@ -233,23 +233,29 @@ def _short(env_id: str) -> str:
     return env_id.split("/")[-1].removeprefix("MetaWorld-").removesuffix("-v3").removesuffix("-v0")
 
 
+def _group_arms(records: dict[tuple[str, str], list[dict]]) -> list[str]:
+    """The arms with at least one record in a group, in ``ARMS`` order."""
+    return [arm for arm in ARMS if any(key[1] == arm for key in records)]
+
+
 def group_table(group: str) -> str:
     records = _load(group)
     if not records:
         return ""
-    envs = [d.env_id for d in GROUPS[group] if any((d.env_id, arm) in records for arm in ARMS)]
+    arms = _group_arms(records)
+    envs = [d.env_id for d in GROUPS[group] if any((d.env_id, arm) in records for arm in arms)]
     lines = [
         f"### {GROUP_TITLES[group]}",
         "",
         "Success, mean ± std over seeds (n = seeds): deterministic / sampled; training seconds.",
         "",
-        "| task | " + " | ".join(ARM_LABELS[a] for a in ARMS) + " |",
-        "|---|" + "---|" * len(ARMS),
+        "| task | " + " | ".join(ARM_LABELS[a] for a in arms) + " |",
+        "|---|" + "---|" * len(arms),
     ]
     means: dict[str, list[float]] = defaultdict(list)
     for env_id in envs:
         cells = []
-        for arm in ARMS:
+        for arm in arms:
             runs = records.get((env_id, arm), [])
             if not runs:
                 cells.append("—")
@@ -261,24 +267,24 @@ def group_table(group: str) -> str:
             cells.append(f"**{_cell(det)}**{sampled} (n={len(runs)}; {seconds:.0f} s)")
         lines.append(f"| {_short(env_id)} | " + " | ".join(cells) + " |")
     if len(envs) > 1:  # a mean over every task, or none (a partial mean would not compare)
-        cells = [f"**{np.mean(means[a]):.2f}**" if len(means[a]) == len(envs) else "—" for a in ARMS]
+        cells = [f"**{np.mean(means[a]):.2f}**" if len(means[a]) == len(envs) else "—" for a in arms]
         lines.append("| **mean** | " + " | ".join(cells) + " |")
-    per_task = _per_task_table(records, envs)
+    per_task = _per_task_table(records, envs, arms)
     return "\n".join(lines) + ("\n\n" + per_task if per_task else "")
 
 
-def _per_task_table(records: dict[tuple[str, str], list[dict]], envs: list[str]) -> str:
+def _per_task_table(records: dict[tuple[str, str], list[dict]], envs: list[str], arms: list[str]) -> str:
     """Deterministic success per task of a multi-task env."""
     rows = []
     for env_id in envs:
-        tasks = sorted({t for arm in ARMS for r in records.get((env_id, arm), []) for t in r["deterministic_per_task"]})
+        tasks = sorted({t for arm in arms for r in records.get((env_id, arm), []) for t in r["deterministic_per_task"]})
         if not tasks:
             continue
         rows += [f"Per task ({_short(env_id)}, deterministic, mean over seeds):", ""]
-        rows += ["| task | " + " | ".join(ARM_LABELS[a] for a in ARMS) + " |", "|---|" + "---|" * len(ARMS)]
+        rows += ["| task | " + " | ".join(ARM_LABELS[a] for a in arms) + " |", "|---|" + "---|" * len(arms)]
         for task in tasks:
             cells = []
-            for arm in ARMS:
+            for arm in arms:
                 values = [r["deterministic_per_task"].get(task) for r in records.get((env_id, arm), [])]
                 cells.append(_cell(values))
             rows.append(f"| {task} | " + " | ".join(cells) + " |")
