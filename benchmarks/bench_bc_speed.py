@@ -42,7 +42,9 @@ def main() -> None:
     spec = get_algo("bc")
     config = resolve_config(spec, env_id)
     rows = []
-    arms = [("mlp", None, args.steps)] * args.repeats + [("transformer", {"trunk": "transformer"}, args.transformer_steps)]
+    arms = [("mlp", None, args.steps)] * args.repeats + [
+        ("transformer", {"trunk": "transformer"}, args.transformer_steps)
+    ]
     for repeat, (trunk, policy_kwargs, steps) in enumerate(arms):
         kwargs = model_kwargs(spec, config)
         if policy_kwargs is not None:
@@ -52,11 +54,14 @@ def main() -> None:
         wall, cpu = time.perf_counter(), time.process_time()
         model.learn(steps, log_interval=0)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        rows.append(f"| {trunk} | {steps} | {wall:.1f} | {cpu:.1f} | {1000 * wall / steps:.2f} | {1000 * cpu / steps:.2f} |")
+        rows.append(
+            f"| {trunk} | {steps} | {wall:.1f} | {cpu:.1f} | {1000 * wall / steps:.2f} | {1000 * cpu / steps:.2f} |"
+        )
         env.close()
     body = __doc__.split("\n\n", 2)[2].strip()
     body += f"\n\nGradient steps on {env_id}:\n\n"
-    body += "| trunk | steps | learn wall s | learn CPU s | wall ms per step | CPU ms per step |\n|---|---|---|---|---|---|\n"
+    body += "| trunk | steps | learn wall s | learn CPU s | wall ms per step | CPU ms per step |\n"
+    body += "|---|---|---|---|---|---|\n"
     body += "\n".join(rows)
     write_report("bc_speed.md", "BC training speed on one core", body)
 

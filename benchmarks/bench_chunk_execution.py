@@ -113,7 +113,9 @@ def main() -> None:
     lines.append("| **mean** | " + " | ".join(f"**{np.mean(means[mode]):.2f}**" for mode in MODES) + " |")
     body = __doc__.split("\n\n", 2)[2].strip() + "\n\n" + "\n".join(lines)
     body += f"\n\nThis run: groups {' '.join(args.groups)}, {args.jobs} evaluations at a time."
-    write_report("chunk_execution.md", "Executing action chunks: open loop, receding horizon, temporal ensembling", body)
+    write_report(
+        "chunk_execution.md", "Executing action chunks: open loop, receding horizon, temporal ensembling", body
+    )
 
 
 if __name__ == "__main__":

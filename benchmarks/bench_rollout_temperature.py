@@ -1,4 +1,4 @@
-"""How much GRPO signal an SFT start gives at each rollout temperature (issue #16): writes benchmarks/rollout_temperature.md.
+"""How much GRPO signal an SFT start gives per rollout temperature (issue #16): benchmarks/rollout_temperature.md.
 
     python benchmarks/bench_rollout_temperature.py [--temperatures 0.25 0.5 1.0] [--starts 10] [--jobs 2]
     python benchmarks/bench_rollout_temperature.py --runs RUN_DIR [RUN_DIR ...] --output NAME.md
@@ -112,7 +112,7 @@ def main() -> None:
         table.setdefault(name, [starts[name][1]]).append(f"{groups.mean():.2f} / {mixed.mean():.2f}")
     lines += [f"| {task} | " + " | ".join(cells) + " |" for task, cells in table.items()]
     summary = []
-    for t, groups in totals.items():
+    for groups in totals.values():
         stacked = np.concatenate(groups)
         mixed = stacked.any(axis=1) & ~stacked.all(axis=1)
         summary.append(f"{stacked.mean():.2f} / {mixed.mean():.2f}")
