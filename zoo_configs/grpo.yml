@@ -13,7 +13,7 @@
 #   n_demos, demo_noise  demos to collect into the field when starting without --pretrained
 # Values and the measurements behind them: benchmarks/zoo_configs.md.
 
-default:
+default: &default
   n_timesteps: !!float 1e5
   policy: ChunkedPolicy
   chunk_size: 5
@@ -68,3 +68,11 @@ pfrl_gym/MetaWorld-window-close-v3: *metaworld
 pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration are one per task
   <<: *metaworld
   n_groups: 10
+
+# ALOHA: a BC start's calibrated std at temperature 1 gave no group of 8 with mixed outcomes (GRPO has
+# no signal); 0.25 gave the most (transfer-cube 80%, insertion 30%): benchmarks/rollout_temperature_aloha.md.
+# Meta-World keeps 1.0, where it gives the most (63% vs 48% at 0.5): benchmarks/rollout_temperature.md.
+pfrl_gym/AlohaTransferCube-v0: &aloha
+  <<: *default
+  temperature: 0.25
+pfrl_gym/AlohaInsertion-v0: *aloha
