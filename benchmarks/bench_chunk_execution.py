@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import write_report  # noqa: E402
-from bench_imitation import CACHE, GROUPS, Dataset, _short  # noqa: E402
+from bench_imitation import GROUPS, _short, finished_runs  # noqa: E402
 
 #: label -> (execute_steps, temporal_ensemble)
 MODES: dict[str, tuple[int | None, float | None]] = {
@@ -39,36 +39,21 @@ MODES: dict[str, tuple[int | None, float | None]] = {
 }
 
 
-def run_folders(dataset: Dataset) -> list[Path]:
-    """The dataset's finished BC runs in the imitation benchmark's cache: the latest one of each seed."""
-    from pfrl_gym.zoo.runs import Run
-
-    root = CACHE / "runs" / dataset.group / dataset.key / "bc" / "bc"
-    latest: dict[int, Path] = {}
-    for path in sorted(root.glob("*_*"), key=lambda p: int(p.name.rsplit("_", 1)[1])):
-        run = Run.load(path)
-        if run.model_path.is_file():
-            latest[run.options.seed] = path
-    return [latest[seed] for seed in sorted(latest)]
-
-
 def evaluate_run(run_dir: str, mode: str, episodes: int | None) -> float:
     """Deterministic success of one run's final model under one execution mode."""
     import torch as th
 
-    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.enjoy import load_run_model
     from pfrl_gym.zoo.envs import evaluation_seeds
     from pfrl_gym.zoo.evaluation import evaluate
     from pfrl_gym.zoo.runs import Run
-    from pfrl_gym.zoo.train import env_setup
 
     th.set_num_threads(1)
     run = Run.load(run_dir)
     execute_steps, temporal_ensemble = MODES[mode]
     config = dataclasses.replace(run.config, execute_steps=execute_steps, temporal_ensemble=temporal_ensemble)
-    spec = get_algo(run.options.algo)
-    env = env_setup(spec, run.options.env_id, config).make()
-    model = spec.algo_class.load(run.model_path, device="cpu")
+    model, setup = load_run_model(dataclasses.replace(run, config=config))
+    env = setup.make()
     result = evaluate(model, env, evaluation_seeds(env, episodes), deterministic=True)
     env.close()
     return float(result.success_rate)
@@ -83,7 +68,7 @@ def main() -> None:
         (dataset, run, mode)
         for group in args.groups
         for dataset in GROUPS[group]
-        for run in run_folders(dataset)
+        for run in finished_runs(dataset, "bc")
         for mode in MODES
     ]
     if not jobs:

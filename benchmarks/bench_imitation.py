@@ -105,6 +105,24 @@ def record_path(dataset: Dataset, arm: str, seed: int) -> Path:
     return RECORDS / dataset.group / dataset.key / f"{arm}_seed{seed}.json"
 
 
+def run_root(dataset: Dataset, arm: str) -> Path:
+    """The log folder of one arm's ``pfrl-zoo`` runs on ``dataset`` (``<root>/<algo>/<Env>_<k>``)."""
+    return CACHE / "runs" / dataset.group / dataset.key / arm
+
+
+def finished_runs(dataset: Dataset, arm: str) -> list[Path]:
+    """The arm's run folders with a final model, the latest one of each seed, in seed order."""
+    from pfrl_gym.zoo.runs import Run
+
+    latest: dict[int, Path] = {}
+    root = run_root(dataset, arm) / LIBRARY_ARMS[arm][0]
+    for path in sorted(root.glob("*_*"), key=lambda p: int(p.name.rsplit("_", 1)[1])):
+        run = Run.load(path)
+        if run.model_path.is_file():
+            latest[run.options.seed] = path
+    return [latest[seed] for seed in sorted(latest)]
+
+
 def demo_path(dataset: Dataset) -> Path:
     return CACHE / "demos" / dataset.key
 
@@ -137,7 +155,7 @@ def run_library_arm(dataset: Dataset, arm: str, seed: int) -> dict:
     options = TrainOptions(
         algo=algo,
         env_id=dataset.env_id,
-        log_folder=str(CACHE / "runs" / dataset.group / dataset.key / arm),
+        log_folder=str(run_root(dataset, arm)),
         seed=seed,
         eval_freq=-1,
         hyperparams=hyperparams,

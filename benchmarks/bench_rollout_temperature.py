@@ -27,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import write_report  # noqa: E402
-from bench_imitation import CACHE, Dataset  # noqa: E402
+from bench_imitation import Dataset, finished_runs  # noqa: E402
 from select_mw_ft import HIGH, LOW, RECORDS  # noqa: E402
 
 GROUP_SIZE = 8
@@ -36,14 +36,11 @@ FIRST_START = 10  # the demos (reset seeds 1000..1009) cover variations 0..9
 
 def start_run(task: str, demos: int, noise: float) -> Path:
     """The selection's BC run (seed 0) of ``task``."""
-    from pfrl_gym.zoo.runs import Run
-
     dataset = Dataset("mw-ft-selection", f"pfrl_gym/MetaWorld-{task}-v3", demos, noise, None)
-    root = CACHE / "runs" / dataset.group / dataset.key / "bc" / "bc"
-    finished = [p for p in sorted(root.glob("*_*")) if Run.load(p).model_path.is_file()]
+    finished = finished_runs(dataset, "bc")
     if not finished:
-        raise SystemExit(f"no BC run of {task} in {root}: run python benchmarks/select_mw_ft.py first")
-    return finished[-1]
+        raise SystemExit(f"no BC run of {task} in the imitation cache: run python benchmarks/select_mw_ft.py first")
+    return finished[0]
 
 
 def group_outcomes(run_dir: str, temperature: float, starts: int) -> list[list[bool]]:

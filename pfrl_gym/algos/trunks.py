@@ -164,8 +164,8 @@ class ContextEmbedding(nn.Module):
         One fused ``embedding_bag`` over the same table: the masked mean of :meth:`forward`'s
         output, without its ``(N, L, dim)`` intermediate (about 0.3 ms of a 10 ms BC step).
         """
-        padding_idx = 0 if self.is_instruction else None
-        return nn.functional.embedding_bag(context, self.embedding.weight, mode="mean", padding_idx=padding_idx)
+        weight, padding_idx = self.embedding.weight, self.embedding.padding_idx
+        return nn.functional.embedding_bag(context, weight, mode="mean", padding_idx=padding_idx)
 
 
 class TransformerTrunk(nn.Module):
