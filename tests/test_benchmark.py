@@ -98,6 +98,27 @@ def test_the_report_splits_a_multi_task_env_by_task(tmp_path):
     assert rows["pfrl_gym/PointReach-v0", "0"]["task_success"] == ""
 
 
+def test_the_fine_tuning_table_gives_start_end_drop_and_steps_to_reach(tmp_path):
+    from pfrl_gym.zoo.benchmark.report import steps_to_reach, write_report
+
+    assert steps_to_reach({"steps": [0, 10, 20], "success": [0.5, 0.8, 0.9]}, 0.8) == 10
+    assert steps_to_reach({"steps": [0, 10], "success": [0.5, 0.7]}, 0.8) is None
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="ft", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0, 1))
+    curves = {0: [0.5, 0.9, 0.6], 1: [0.4, 0.6, 0.9]}  # seed 0 reaches 0.8 at 10 then falls; seed 1 at 20
+    records = {}
+    for seed, success in curves.items():
+        common = {"task": task, "seed": seed, "wall_seconds": 1.0, "eval_seconds": 0.5, "diagnostics": {}}
+        start = {"arm": "bc", "success": success[0], "curve": {"steps": [5], "success": [success[0]]}}
+        records[RunKey(task, "bc", seed)] = {**common, **start}
+        online = {"arm": "bc_grpo", "success": success[-1], "parent_success": success[0]}
+        records[RunKey(task, "bc_grpo", seed)] = {**common, **online, "curve": {"steps": [0, 10, 20], "success": success}}
+    report = write_report(suite, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite ft", 0.0).read_text()
+    table = report.split("## Online fine-tuning")[1].split("## Training time")[0]
+    assert f"| {task} | BC → GRPO | 0.45 ± 0.05 | 0.75 ± 0.15 | +0.30 | +0.10 | 15 (2/2 seeds) |" in table
+    assert "| all tasks | BC → GRPO | 0.45 | 0.75 | +0.30 |" in table
+
+
 def _read_csv(path):
     with path.open() as file:
         return list(csv.DictReader(file))

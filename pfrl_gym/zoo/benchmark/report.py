@@ -46,6 +46,7 @@ CSV_COLUMNS = (
     "commit",
 )
 MIN_EFFECT = 0.05
+REACH_LEVEL = 0.8  # the fine-tuning table's "env steps to reach" level (issue #16)
 PER_TASK_HEADING = "Final success rate per task of a multi-task env"
 OFFLINE_COLORS = {"bc": "gray", "pf_awr": "black"}  # the online arms take the colour cycle
 
@@ -219,6 +220,55 @@ def _time_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[
     return lines
 
 
+def steps_to_reach(curve: Mapping[str, Any], level: float) -> int | None:
+    """The first evaluation step at which a run's curve reaches ``level`` (``None``: never)."""
+    for step, success in zip(curve["steps"], curve["success"], strict=True):
+        if success >= level:
+            return int(step)
+    return None
+
+
+def _steps_text(steps: float) -> str:
+    return f"{steps / 1000:.0f}k" if steps >= 1000 else f"{steps:.0f}"
+
+
+def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
+    """Per task and online arm: the start (its parent's final success), the end, the change, env steps to 0.8."""
+    arms = [arm for arm in suite.arms if ARMS[arm].stage == "online"]
+    if not arms:
+        return []
+    lines = [
+        f"| task | arm | start | final | final - start | worst seed's drop | env steps to {REACH_LEVEL} |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for task in suite.tasks:
+        for arm in arms:
+            runs = [r for r in _by(records, task, arm) if r.get("parent_success") is not None]
+            if not runs:
+                continue
+            start = [r["parent_success"] for r in runs]
+            final = [r["success"] for r in runs]
+            change = [f - s for f, s in zip(final, start, strict=True)]
+            reached = [steps for r in runs if (steps := steps_to_reach(r["curve"], REACH_LEVEL)) is not None]
+            reach = (
+                f"{_steps_text(np.mean(reached))} ({len(reached)}/{len(runs)} seeds)"
+                if reached
+                else f"– (0/{len(runs)})"
+            )
+            lines.append(
+                f"| {task} | {ARMS[arm].label} | {_cell(start)} | {_cell(final)} | {np.mean(change):+.2f} | "
+                f"{min(change):+.2f} | {reach} |"
+            )
+    means = []
+    for arm in arms:
+        runs = [r for task in suite.tasks for r in _by(records, task, arm) if r.get("parent_success") is not None]
+        if runs:
+            start = np.mean([r["parent_success"] for r in runs])
+            final = np.mean([r["success"] for r in runs])
+            means.append(f"| all tasks | {ARMS[arm].label} | {start:.2f} | {final:.2f} | {final - start:+.2f} | | |")
+    return lines + means
+
+
 def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
     columns = (
         ("rollout/all_fail_groups:mean", "all-fail groups (mean)"),
@@ -228,6 +278,9 @@ def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
         ("progress/voc_success", "VOC successes (last)"),
         ("train/clip_fraction:mean", "clip fraction (mean)"),
         ("train/approx_kl:mean", "approx KL (mean)"),
+        ("train/epochs:mean", "epochs/iter (mean)"),
+        ("train/early_stopped:mean", "KL-stopped iters"),
+        ("train/advantage_mean:mean", "A mean (mean)"),
         ("time/rollout_s:mean", "rollout s/iter"),
         ("time/field_update_s:mean", "field update s/iter"),
         ("time/policy_update_s:mean", "policy update s/iter"),
@@ -318,6 +371,7 @@ def write_report(
     span = _span(out, records)
     commits = sorted({str(r.get("commit", "unknown")) for r in records.values()})
     per_task = _task_success_table(suite, records)
+    fine_tuning = _fine_tuning_table(suite, records)
     summaries = _demo_summaries(suite, out)
     multi_task = bool(per_task) or any(len(summary["task_success"]) > 1 for summary in summaries.values())
     body = [
@@ -359,6 +413,17 @@ def write_report(
         *_success_table(suite, records),
         "",
         *([f"## {PER_TASK_HEADING} (mean ± std over seeds)", "", *per_task] if per_task else []),
+        *(
+            [
+                "## Online fine-tuning: start, end, and env steps to "
+                f"{REACH_LEVEL} (mean over seeds; steps to {REACH_LEVEL}: over the seeds that got there)",
+                "",
+                *fine_tuning,
+                "",
+            ]
+            if fine_tuning
+            else []
+        ),
         "## Training time (seconds per run, evaluation excluded)",
         "",
         *_time_table(suite, records),
