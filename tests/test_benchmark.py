@@ -112,7 +112,8 @@ def test_the_fine_tuning_table_gives_start_end_drop_and_steps_to_reach(tmp_path)
         start = {"arm": "bc", "success": success[0], "curve": {"steps": [5], "success": [success[0]]}}
         records[RunKey(task, "bc", seed)] = {**common, **start}
         online = {"arm": "bc_grpo", "success": success[-1], "parent_success": success[0]}
-        records[RunKey(task, "bc_grpo", seed)] = {**common, **online, "curve": {"steps": [0, 10, 20], "success": success}}
+        curve = {"steps": [0, 10, 20], "success": success}
+        records[RunKey(task, "bc_grpo", seed)] = {**common, **online, "curve": curve}
     report = write_report(suite, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite ft", 0.0).read_text()
     table = report.split("## Online fine-tuning")[1].split("## Training time")[0]
     assert f"| {task} | BC → GRPO | 0.45 ± 0.05 | 0.75 ± 0.15 | +0.30 | +0.10 | 15 (2/2 seeds) |" in table
