@@ -251,3 +251,28 @@ def test_bad_arguments_raise_clear_errors():
         task_variations(PointReachEnv())
     with pytest.raises(ValueError, match="MetaWorldEnv"):
         MetaWorldExpert(PointReachEnv())
+
+
+@pytest.mark.parametrize("task", ["basketball-v3", "pick-place-v3", "hand-insert-v3"])
+def test_the_fast_contact_check_gives_meta_worlds_rewards_bit_for_bit(task):
+    """touching_object without the Python contact loop: same grasp flags and rewards as Meta-World's own."""
+    from metaworld.sawyer_xyz_env import SawyerXYZEnv
+
+    fast, original = (gym.make(metaworld_env_id(task), terminate_on_success=False) for _ in range(2))
+    sawyer = original.unwrapped._env
+    del sawyer.touching_object  # back to Meta-World's method
+    expert = make_expert(fast, noise=0.3, seed=0)  # noisy grasps: contacts come and go
+    obs, info = fast.reset(seed=3)
+    original.reset(seed=3)
+    expert.reset(obs, info)
+    grasped = 0
+    for _ in range(200):
+        action = expert.act(obs)
+        obs, reward, *_ = fast.step(action)
+        obs_original, reward_original, *_ = original.step(action)
+        assert reward == reward_original and np.array_equal(obs, obs_original)
+        for geom_id in np.unique(sawyer.data.contact.geom):  # every geom in contact, the task's object among them
+            touching = SawyerXYZEnv.touching_object(sawyer, int(geom_id))
+            assert fast.unwrapped._env.touching_object(int(geom_id)) == touching
+            grasped += touching
+    assert grasped > 0, "the expert never grasped, so the check compared nothing"

@@ -16,6 +16,12 @@ everywhere (METHOD.md, practical notes on Meta-World). A reset sets the chosen
 variation with ``set_task`` and no task sampling, which reproduces the start
 bit for bit; identical actions then give identical rollouts.
 
+Speed. Meta-World's ``touching_object`` (called by the reward of most grasping tasks every
+step) walks every MuJoCo contact twice in Python; on coffee-pull that was 22% of a rollout's
+time, more than ``mj_step``. :func:`bind_fast_contact_check` replaces it on each env with
+:func:`touching_object`, which selects the pad-object contacts with one array comparison and
+sums their forces in the same order, so rewards are bit-identical (a test checks it).
+
 Registration is cheap: this module imports Meta-World only when an env or an
 expert is made.
 """
@@ -46,6 +52,8 @@ __all__ = [
     "NUM_VARIATIONS",
     "MetaWorldEnv",
     "MetaWorldExpert",
+    "bind_fast_contact_check",
+    "touching_object",
     "MULTITASK_BENCHMARKS",
     "benchmark_tasks",
     "metaworld_env_id",
@@ -254,6 +262,33 @@ def reset_start(seed: int | None, options: dict[str, Any] | None, count: int, rn
     return int(rng.integers(count))
 
 
+def touching_object(sawyer_env: Any, object_geom_id: int) -> bool:
+    """Whether both gripper pads push on the geom ``object_geom_id`` (Meta-World's ``SawyerXYZEnv.touching_object``).
+
+    The same rule as Meta-World's: the normal forces (``efc_force`` at each contact's
+    ``efc_address``) of the contacts between a pad and the object, summed in contact order,
+    must be positive for both pads. The contacts are picked with array comparisons on
+    ``data.contact.geom`` instead of a Python loop over contact objects.
+    """
+    data = sawyer_env.data
+    pads = sawyer_env.__dict__.get("_pad_geom_ids")
+    if pads is None:
+        pads = (data.geom("leftpad_geom").id, data.geom("rightpad_geom").id)
+        sawyer_env._pad_geom_ids = pads
+    contacts = data.contact
+    geoms = contacts.geom
+    on_object = (geoms == object_geom_id).any(axis=1)
+    addresses = contacts.efc_address
+    forces = data.efc_force
+    pad_forces = [sum(forces[a] for a in addresses[on_object & (geoms == pad).any(axis=1)]) for pad in pads]
+    return 0 < pad_forces[0] and 0 < pad_forces[1]
+
+
+def bind_fast_contact_check(sawyer_env: Any) -> None:
+    """Make ``sawyer_env.touching_object`` :func:`touching_object` (this instance only; same results)."""
+    sawyer_env.touching_object = functools.partial(touching_object, sawyer_env)
+
+
 class MetaWorldEnv(gym.Env):
     """One Meta-World v3 task with its 50 variations, goal visible (MT1 observations).
 
@@ -322,6 +357,7 @@ class MetaWorldEnv(gym.Env):
         self._env = ALL_V3_ENVIRONMENTS[task_name](
             render_mode=render_mode, camera_name=camera_name, width=width, height=height
         )
+        bind_fast_contact_check(self._env)
         # The MT1 tasks switch the goal into the observation. Meta-World's own `observation_space`
         # keeps the goal-hidden bounds (goal fixed at 0) it was built with, so read the bounds
         # after `set_task`: they are the ones Meta-World clips every step observation to.
