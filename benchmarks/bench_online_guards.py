@@ -2,7 +2,7 @@
 
     python benchmarks/bench_online_guards.py [--jobs 2] [--report-only]
 
-Runs (or resumes) the three pilot suites ``benchmarks/suites/online-guards-{paper,step,shaped}.yml``
+Runs (or resumes) the pilot suites ``benchmarks/suites/online-guards-<variant>.yml`` (``VARIANTS``)
 (mw-ft's protocol on two of its tasks, seed 0, 320k env steps) into ``benchmarks/online-guards/<variant>``
 and writes ``benchmarks/online_guards.md``: per variant, task and arm the start and final success, the
 learning curve, and what the guards did per iteration (epochs run, KL early stops, approx KL, clip
@@ -26,6 +26,8 @@ VARIANTS = {
     "paper": "no guard, A_prog raw (the paper's update)",
     "step": "target_kl 0.02 + dual clip 3; A_prog raw",
     "shaped": "target_kl 0.02 + dual clip 3; A_prog - group mean, / group std, clipped to 3",
+    "lr": "learning rate 2e-5 (zoo default 1e-4) + dual clip 3, all epochs; A_prog raw",
+    "lr-shaped": "learning rate 2e-5 + dual clip 3; A_prog - group mean, / group std, clipped to 3",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}
 #: progress.csv columns summarised per run (mean over its iterations)

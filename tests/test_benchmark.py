@@ -69,6 +69,22 @@ def test_fingerprints_change_with_what_a_run_depends_on():
     assert more_seeds.fingerprint("bc_grpo", task) == suite.fingerprint("bc_grpo", task)
 
 
+def test_a_changed_zoo_default_changes_the_fingerprint(tmp_path, monkeypatch):
+    import shutil
+
+    from pfrl_gym.zoo import config
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="s", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0,))
+    before = {arm: suite.fingerprint(arm, task) for arm in ("bc", "bc_grpo")}
+    shutil.copytree(config.config_dir(), tmp_path / "zoo_configs")
+    grpo = tmp_path / "zoo_configs" / "grpo.yml"
+    grpo.write_text(grpo.read_text().replace("learning_rate: !!float 1e-4", "learning_rate: !!float 3e-5"))
+    monkeypatch.setattr(config, "config_dir", lambda: tmp_path / "zoo_configs")
+    assert suite.fingerprint("bc", task) == before["bc"]
+    assert suite.fingerprint("bc_grpo", task) != before["bc_grpo"]
+
+
 def test_verdicts_need_a_margin_beyond_the_seed_spread():
     assert verdict(np.array([0.8, 0.8, 0.8]), np.array([0.5, 0.5, 0.5])) == "wins"
     assert verdict(np.array([0.5, 0.5, 0.5]), np.array([0.8, 0.8, 0.8])) == "loses"

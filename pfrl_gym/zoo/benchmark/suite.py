@@ -171,6 +171,23 @@ class Suite:
     def arm_hyperparams(self, arm: str) -> dict[str, Any]:
         return dict(self.hyperparams.get(arm, {}))
 
+    def zoo_config(self, arm: str, task: str) -> dict[str, Any] | None:
+        """What the arm's run reads from ``zoo_configs/<algo>.yml`` for ``task``, after the suite's overrides.
+
+        Part of the fingerprint, so a changed zoo default reruns the runs it changes (``n_timesteps``
+        is left out: the suite sets the budget).
+        """
+        algo = ARMS[arm].algo
+        if algo is None:
+            return None
+        from pfrl_gym.zoo.algos import get_algo
+        from pfrl_gym.zoo.config import resolve_config
+
+        config = resolve_config(get_algo(algo), task, overrides=self.arm_hyperparams(arm)).to_dict()
+        for key in ("n_timesteps", "source"):
+            config.pop(key)
+        return config
+
     def fingerprint(self, arm: str, task: str) -> str:
         """Hash of everything one (task, arm) run depends on: a changed suite reruns what it changed."""
         relevant = {
@@ -181,6 +198,7 @@ class Suite:
             "offline_steps": self.offline_steps,
             "eval": [self.eval_episodes, self.curve_points],
             "hyperparams": self.arm_hyperparams(arm),
+            "zoo_config": self.zoo_config(arm, task),
             "env_kwargs": dict(self.env_kwargs),
             "ablations": self.ablations if arm == "progress_heads" else None,
             "parent": self.fingerprint(ARMS[arm].parent, task) if ARMS[arm].parent else None,
