@@ -19,7 +19,8 @@ default: &default
   chunk_size: 5
   n_groups: 4
   group_size: 8
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 2e-5  # 1e-4 gave approx KL 2.6 per iteration on coffee-pull; benchmarks/online_guards.md
+  dual_clip: 3.0
   n_epochs: 4
   batch_size: 256
   temperature: 1.0
@@ -47,7 +48,8 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   chunk_size: 5
   n_groups: 4
   group_size: 8
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 2e-5  # 1e-4 gave approx KL 2.6 per iteration on coffee-pull; benchmarks/online_guards.md
+  dual_clip: 3.0
   n_epochs: 4
   batch_size: 256
   temperature: 1.0

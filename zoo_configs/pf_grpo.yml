@@ -17,7 +17,8 @@ default: &default
   n_groups: 4
   group_size: 8
   lambda_prog: 1.0
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 2e-5  # 1e-4 gave approx KL 2.6 per iteration on coffee-pull; benchmarks/online_guards.md
+  dual_clip: 3.0
   n_epochs: 4
   batch_size: 256
   temperature: 1.0
@@ -48,7 +49,8 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   n_groups: 4
   group_size: 8
   lambda_prog: 1.0
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 2e-5  # 1e-4 gave approx KL 2.6 per iteration on coffee-pull; benchmarks/online_guards.md
+  dual_clip: 3.0
   n_epochs: 4
   batch_size: 256
   temperature: 1.0       # PF-AWR's sampled success on door-open is 0.62: groups are mixed, GRPO has signal
