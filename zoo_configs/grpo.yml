@@ -11,7 +11,8 @@
 #   chunk_size   H (without --pretrained; must equal the pretrained run's)
 #   env_kwargs   gym.make kwargs of the rollout and evaluation envs
 #   n_demos, demo_noise  demos to collect into the field when starting without --pretrained
-# Values and the measurements behind them: benchmarks/zoo_configs.md.
+# Values and the measurements behind them: benchmarks/zoo_configs.md; the online step size (learning_rate,
+# dual_clip): benchmarks/online_guards.md.
 
 default: &default
   n_timesteps: !!float 1e5

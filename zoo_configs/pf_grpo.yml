@@ -8,7 +8,8 @@
 #   chunk_size   H (without --pretrained; must equal the pretrained run's)
 #   env_kwargs   gym.make kwargs of the rollout and evaluation envs
 #   n_demos, demo_noise  demos to collect into the field when starting without --pretrained
-# Values and the measurements behind them: benchmarks/zoo_configs.md.
+# Values and the measurements behind them: benchmarks/zoo_configs.md; the online step size (learning_rate,
+# dual_clip): benchmarks/online_guards.md.
 
 default: &default
   n_timesteps: !!float 1e5
@@ -43,7 +44,7 @@ pfrl_gym/PointReach-v0:
   field_kwargs: {hidden_dim: 256}
 
 pfrl_gym/MetaWorld-reach-v3: &metaworld
-  n_timesteps: !!float 1e5  # door-open from PF-AWR: 0.76 -> 1.00 in about a minute (GRPO: 0.64)
+  n_timesteps: !!float 1e5  # door-open from PF-AWR: 0.76 -> 1.00 in about a minute (GRPO: 0.64), measured at lr 1e-4
   policy: ChunkedPolicy
   chunk_size: 5
   n_groups: 4
