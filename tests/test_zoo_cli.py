@@ -395,6 +395,14 @@ def test_cli_env_kwargs_override_config_entries():
         resolve_config(get_algo("ppo"), ENV, overrides={"seed": 1})
 
 
+def test_workers_flag_sets_n_workers_of_the_group_algorithms_only():
+    parser = cli.build_parser()
+    args = parser.parse_args(["train", "--algo", "grpo", "--env", ENV, "--workers", "2", "-params", "n_epochs:2"])
+    assert cli._train_options(args).hyperparams == {"n_epochs": 2, "n_workers": 2}
+    with pytest.raises(ZooError, match="--workers steps the group envs of pf_grpo and grpo; bc has none"):
+        cli._train_options(parser.parse_args(["train", "--algo", "bc", "--env", ENV, "--workers", "2"]))
+
+
 def test_evaluation_seeds_follow_the_metaworld_protocol():
     class Variations:
         unwrapped = type("Unwrapped", (), {"num_variations": 50})()

@@ -21,17 +21,17 @@ Speed. Rollouts dominate PF-GRPO's wall time on CPU, so the per-step work
 besides ``env.step`` is array writes into preallocated buffers: observations of
 all envs live in one batch buffer, one ``policy_fn`` call serves all active envs,
 and episode arrays are cut from ``(num_envs, max_T + 1, ...)`` storage at the end.
-Member envs run in this process: stepping them in 2 worker processes was measured
-(``collect_episodes`` end to end, Meta-World reach, 4 x 8 envs) and not adopted, as
-on the shared 2-core machine it gave 0.8-1.1x the in-process speed (pickling and
-pipe round trips eat the second core) and 0.4-0.8x on PointReach.
+Member envs run in this process; ``make_group_vec_env(..., n_workers=N)`` steps them in N
+worker processes instead (:mod:`pfrl_gym.algos.rollout_workers`, the same episodes), through
+the two member hooks ``_reset_members`` / ``_step_members``. Throughput of both:
+``benchmarks/rollout_throughput.md``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -47,6 +47,7 @@ from pfrl_gym.wrappers.success import read_success
 __all__ = [
     "GroupEpisode",
     "GroupRolloutEnv",
+    "MemberSpec",
     "ObservationBatch",
     "PolicyFn",
     "RolloutStats",
@@ -164,6 +165,30 @@ class RolloutStats:
         return scalars
 
 
+@dataclass(frozen=True)
+class MemberSpec:
+    """How to build one member env: ``gym.make(env_id, **make_kwargs)`` -> instruction -> action chunks.
+
+    :param instruction: ``None`` for the env's own ``instruction`` attribute, a string for an
+        explicit one, ``False`` for no :class:`~pfrl_gym.wrappers.InstructionWrapper`.
+    """
+
+    env_id: str
+    make_kwargs: dict[str, Any] = field(default_factory=dict)
+    instruction: str | bool | None = None
+    chunk_size: int = 1
+    success_key: str | None = None
+
+    def build(self, base_wrapper: Callable[[gym.Env], gym.Env] | None = None) -> gym.Env:
+        """The env; ``base_wrapper`` goes on the ``gym.make`` result, under the instruction and chunk wrappers."""
+        env = gym.make(self.env_id, **self.make_kwargs)
+        if base_wrapper is not None:
+            env = base_wrapper(env)
+        if self.instruction is not False:
+            env = InstructionWrapper(env, instruction=self.instruction)
+        return ActionChunkWrapper(env, self.chunk_size, success_key=self.success_key)
+
+
 class GroupRolloutEnv:
     """``n_groups`` groups of ``group_size`` envs, one full masked episode per env and iteration.
 
@@ -261,9 +286,7 @@ class GroupRolloutEnv:
             (the env cannot reset reproducibly).
         """
         self.group_seeds = self.iteration_seeds(iteration)
-        for j, env in enumerate(self.envs):
-            observation, _ = env.reset(seed=int(self.group_seeds[j // self.group_size]))
-            _write(self._obs, j, observation)
+        self._reset_members(self.group_seeds[self.group_ids])
         self._check_group_starts()
         self.active[:] = True
         self.successes[:] = False
@@ -316,7 +339,30 @@ class GroupRolloutEnv:
         Writes their observations into the batch buffer and updates returns, env steps,
         successes and the mask with one array operation each (the loop only steps envs).
         """
-        rewards, infos, ended = [], [], []
+        rewards, ended, successes, chunk_steps, infos = self._step_members(index, actions)
+        self.returns[index] += rewards
+        self.env_steps[index] += chunk_steps
+        self.successes[index] |= successes
+        self.active[index[np.asarray(ended, dtype=bool)]] = False
+        return rewards, infos
+
+    # --- the member envs (in this process; rollout_workers.WorkerGroupRolloutEnv: in workers) ----
+
+    def _reset_members(self, seeds: np.ndarray) -> None:
+        """Reset member ``j`` with ``seeds[j]`` and write its first observation into the batch buffer."""
+        for j, env in enumerate(self.envs):
+            observation, _ = env.reset(seed=int(seeds[j]))
+            _write(self._obs, j, observation)
+
+    def _step_members(
+        self, index: np.ndarray, actions: np.ndarray
+    ) -> tuple[list[float], list[bool], list[bool], list[int], list[dict[str, Any]]]:
+        """Step the members ``index`` with their rows of ``actions``; write their observations.
+
+        :return: per stepped env, in ``index`` order: reward, episode ended, success, env steps
+            executed, info.
+        """
+        rewards, ended, infos = [], [], []
         leaves = list(self._obs.items()) if isinstance(self._obs, dict) else None
         for j in index.tolist():
             observation, reward, terminated, truncated, info = self.envs[j].step(actions[j])
@@ -328,11 +374,8 @@ class GroupRolloutEnv:
             rewards.append(float(reward))
             infos.append(info)
             ended.append(terminated or truncated)
-        self.returns[index] += rewards
-        self.env_steps[index] += [info.get("chunk_steps", 1) for info in infos]
-        self.successes[index] |= [read_success(info) for info in infos]
-        self.active[index[np.asarray(ended, dtype=bool)]] = False
-        return rewards, infos
+        successes = [read_success(info) for info in infos]
+        return rewards, ended, successes, [info.get("chunk_steps", 1) for info in infos], infos
 
     # --- whole episodes ------------------------------------------------------------------
 
@@ -480,6 +523,7 @@ def make_group_vec_env(
     max_episode_steps: int | None = None,
     success_key: str | None = None,
     base_wrapper: Callable[[gym.Env], gym.Env] | None = None,
+    n_workers: int = 1,
 ) -> GroupRolloutEnv:
     """A :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
 
@@ -503,6 +547,8 @@ def make_group_vec_env(
         ``None`` reads ``is_success``, else Meta-World's ``success``.
     :param base_wrapper: applied to every ``gym.make`` result before the instruction and chunk
         wrappers, so it sees single env steps on raw observations (e.g. online PF-AWR's step recorder).
+    :param n_workers: processes the member envs step in (1: this process;
+        :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv` otherwise). Same episodes either way.
     """
     ids = [env_ids] if isinstance(env_ids, str) else list(env_ids)
     if not ids or not all(isinstance(env_id, str) for env_id in ids):
@@ -519,16 +565,28 @@ def make_group_vec_env(
     if max_episode_steps is not None:
         make_kwargs["max_episode_steps"] = int(max_episode_steps)
     group_env_ids = [ids[k % len(ids)] for k in range(n_groups)]
-    envs = []
-    for k in range(n_groups):
-        task = k % len(ids)
-        for _ in range(group_size):
-            env = gym.make(ids[task], **make_kwargs)
-            if base_wrapper is not None:
-                env = base_wrapper(env)
-            if instruction is not False:
-                env = InstructionWrapper(env, instruction=instructions[task])
-            envs.append(ActionChunkWrapper(env, chunk_size, success_key=success_key))
+    specs = [
+        MemberSpec(
+            ids[k % len(ids)],
+            make_kwargs,
+            False if instruction is False else instructions[k % len(ids)],
+            chunk_size,
+            success_key,
+        )
+        for k in range(n_groups)
+        for _ in range(group_size)
+    ]
+    _check_positive_int(n_workers, "n_workers")
+    if n_workers > 1:
+        if base_wrapper is not None:
+            raise ValueError(
+                "base_wrapper runs inside each env, and with n_workers > 1 the envs live in worker processes "
+                "whose wrappers the learner cannot read; use n_workers=1 with a base_wrapper (online PF-AWR)"
+            )
+        from pfrl_gym.algos.rollout_workers import WorkerGroupRolloutEnv
+
+        return WorkerGroupRolloutEnv(specs, group_size, seed=seed, env_ids=group_env_ids, n_workers=n_workers)
+    envs = [spec.build(base_wrapper) for spec in specs]
     return GroupRolloutEnv(envs, group_size, seed=seed, env_ids=group_env_ids)
 
 

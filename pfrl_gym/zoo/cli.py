@@ -143,6 +143,13 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
         default=1,
         help="torch threads (1 is fastest for these small models on CPU; -1: torch's default)",
     )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="pf_grpo/grpo: processes the group envs step in (the n_workers key; default 1; the same "
+        "episodes for any N; give each run cores = workers, e.g. --jobs 1 --workers 2 on 2 cores)",
+    )
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: progress and logs")
     several = parser.add_argument_group("several seeds (docs/scaling.md)")
     several.add_argument(
@@ -263,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 # ----------------------------------------------------------------------------------- handlers
 
+#: algorithms whose group envs can step in worker processes (``--workers``)
+WORKER_ALGOS = ("pf_grpo", "grpo")
 _RESUME_KEEPS = ("resume", "n_timesteps", "log_folder", "algo", "env", "device", "num_threads", "handler", "command")
 
 
@@ -290,8 +299,16 @@ def _train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 
 def _train_options(args: argparse.Namespace) -> TrainOptions:
+    from pfrl_gym.zoo.errors import ZooError
     from pfrl_gym.zoo.runs import TrainOptions
 
+    hyperparams = dict(args.hyperparams)
+    if args.workers is not None:
+        if args.algo not in WORKER_ALGOS:
+            raise ZooError(f"--workers steps the group envs of {' and '.join(WORKER_ALGOS)}; {args.algo} has none")
+        if args.workers < 1:
+            raise ZooError(f"--workers must be >= 1, got {args.workers}")
+        hyperparams["n_workers"] = args.workers
     return TrainOptions(
         algo=args.algo,
         env_id=args.env,
@@ -303,7 +320,7 @@ def _train_options(args: argparse.Namespace) -> TrainOptions:
         eval_episodes=args.eval_episodes,
         save_freq=args.save_freq,
         keep_checkpoints=None if args.keep_checkpoints == 0 else args.keep_checkpoints,
-        hyperparams=args.hyperparams,
+        hyperparams=hyperparams,
         conf_file=args.conf_file,
         env_kwargs=args.env_kwargs,
         progress=args.progress,

@@ -252,6 +252,9 @@ def _learn(
     finally:
         if model.get_env() is not None:
             model.get_env().close()
+        group_env = getattr(model, "group_env", None)  # PF-GRPO's group envs (and their worker processes)
+        if group_env is not None:
+            group_env.close()
     model.save(run.model_path)
     _print(options, f"saved {run.model_path} ({model.num_timesteps} {spec.timestep_unit})")
     return TrainResult(run, model, eval_callback.last_result if eval_callback is not None else None)

@@ -157,6 +157,8 @@ class PFGRPO(IterationLearner):
     :param group_size: ``G``, rollouts per group (8 in the paper).
     :param chunk_size: ``H``, env steps per action chunk.
     :param env_kwargs: ``gym.make`` arguments of every env.
+    :param n_workers: processes the group envs step in (1: this one; more:
+        :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv`, the same episodes).
     :param lambda_prog: weight of ``A_prog`` (1.0; 0 is plain GRPO).
     :param use_grpo_advantage: include ``A_GRPO`` (False: "A_prog only").
     :param learning_rate: policy learning rate (or schedule).
@@ -204,6 +206,7 @@ class PFGRPO(IterationLearner):
         group_size: int = 8,
         chunk_size: int = 1,
         env_kwargs: dict[str, Any] | None = None,
+        n_workers: int = 1,
         lambda_prog: float = 1.0,
         use_grpo_advantage: bool = True,
         learning_rate: float | Schedule = 1e-4,
@@ -264,6 +267,7 @@ class PFGRPO(IterationLearner):
         self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
         self.n_groups, self.group_size, self.chunk_size = n_groups, group_size, chunk_size
         self.env_kwargs = dict(env_kwargs or {})
+        self.n_workers = int(n_workers)
         self.lambda_prog, self.use_grpo_advantage = float(lambda_prog), use_grpo_advantage
         self.n_epochs, self.batch_size = n_epochs, batch_size
         self.clip_range_low, self.clip_range_high = clip_range_low, clip_range_high
@@ -292,6 +296,7 @@ class PFGRPO(IterationLearner):
                 chunk_size=self.chunk_size,
                 seed=0 if self.seed is None else self.seed,
                 env_kwargs=self.env_kwargs,
+                n_workers=self.n_workers,
             )
         self.n_groups, self.group_size = self.group_env.n_groups, self.group_env.group_size
         self.chunk_size = self.group_env.chunk_size  # the members' ActionChunkWrapper H

@@ -1,0 +1,115 @@
+"""Rollout throughput with worker processes (issue #17): env steps/s of a PF-GRPO iteration's rollouts.
+
+    python benchmarks/bench_rollout_throughput.py [--workers 1 2] [--iterations 2]
+
+For Meta-World (coffee-pull) and ALOHA (transfer-cube), 4 groups x 8 envs at chunk size 5 as in
+PF-GRPO, the policy a BC-shaped ``ChunkedPolicy`` (untrained, sampled: the forward costs what a
+trained one costs). Rows: the raw env stepped alone on one core (one env, random actions, no
+wrappers of ours) and ``collect_episodes`` at each worker count (policy forward in this process,
+env steps in the workers). ``ratio to ideal`` is rollout steps/s over (raw steps/s x processes
+that step envs). Measure on a quiet machine: other jobs on the cores move every column.
+Writes ``benchmarks/rollout_throughput.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import torch as th
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import gymnasium as gym  # noqa: E402
+from _report import write_report  # noqa: E402
+
+import pfrl_gym  # noqa: E402, F401  (registers the envs)
+from pfrl_gym.algos.groups import make_group_vec_env  # noqa: E402
+from pfrl_gym.algos.policies import ChunkedPolicy  # noqa: E402
+
+ENVS = {
+    "Meta-World coffee-pull": "pfrl_gym/MetaWorld-coffee-pull-v3",
+    "ALOHA transfer-cube": "pfrl_gym/AlohaTransferCube-v0",
+}
+CHUNK = 5
+
+
+def raw_rate(env_id: str, steps: int = 3000) -> float:
+    """Env steps/s of one env with random actions, resetting when an episode ends."""
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return rate
+
+
+def rollout_rate(env_id: str, n_workers: int, iterations: int) -> tuple[float, float]:
+    """Best env steps/s over ``iterations`` ``collect_episodes`` calls, and the seconds to start the workers."""
+    started = time.perf_counter()
+    group_env = make_group_vec_env(env_id, 4, 8, chunk_size=CHUNK, seed=0, n_workers=n_workers)
+    startup = time.perf_counter() - started
+    policy = ChunkedPolicy(group_env.observation_space, group_env.action_space, lambda _: 1e-4)
+    policy.set_training_mode(False)
+
+    @th.no_grad()
+    def act(observations):
+        actions, log_probs, features = policy.forward(observations)
+        return actions.numpy(), log_probs.numpy(), features.numpy()
+
+    rates = []
+    try:
+        for iteration in range(iterations):
+            start = time.perf_counter()
+            _, stats = group_env.collect_episodes(act, iteration)
+            rates.append(stats.total_env_steps / (time.perf_counter() - start))
+    finally:
+        group_env.close()
+    return max(rates), startup
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--iterations", type=int, default=2)
+    parser.add_argument("--output", default="rollout_throughput.md")
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    rows = [
+        "| env | rollout | processes stepping envs | env steps/s | vs 1 worker | ratio to ideal | worker start (s) |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for name, env_id in ENVS.items():
+        raw = raw_rate(env_id)
+        rows.append(f"| {name} | raw env, one core | 1 | {raw:.0f} | | 1.00 | |")
+        single = None
+        for n_workers in args.workers:
+            rate, startup = rollout_rate(env_id, n_workers, args.iterations)
+            single = rate if single is None else single
+            label = "in-process" if n_workers == 1 else f"{n_workers} workers"
+            rows.append(
+                f"| {name} | collect_episodes, {label} | {n_workers} | {rate:.0f} | {rate / single:.2f} | "
+                f"{rate / (raw * n_workers):.2f} | {startup if n_workers > 1 else 0:.1f} |"
+            )
+    body = f"""
+`python benchmarks/bench_rollout_throughput.py {" ".join(sys.argv[1:])}` on {os.cpu_count()} CPUs.
+
+4 groups x 8 envs, chunk size {CHUNK}, an untrained `ChunkedPolicy` sampling in this process (one
+batched forward per decision step), best of {args.iterations} iterations. `ratio to ideal` is the
+rollout rate over the raw single-core rate times the processes stepping envs (issue #17's goal:
+>= 0.7; and 2 workers >= 1.7x one). The learner's forward shares the cores with the workers.
+
+{chr(10).join(rows)}
+"""
+    write_report(args.output, "Rollout throughput: group rollouts in worker processes", body)
+
+
+if __name__ == "__main__":
+    main()

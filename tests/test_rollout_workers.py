@@ -1,0 +1,108 @@
+"""Group rollouts in worker processes: the same episodes as in-process, clear errors, no orphans."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+import pfrl_gym  # noqa: F401  (registers env ids)
+from pfrl_gym.algos.groups import make_group_vec_env
+from pfrl_gym.algos.rollout_workers import RolloutWorkerError, WorkerGroupRolloutEnv, split_evenly
+
+POINT_REACH = "pfrl_gym/PointReach-v0"
+
+
+def seeded_policy(seed: int):
+    """A policy_fn whose actions depend on the observations and on one RNG consumed call by call."""
+    rng = np.random.default_rng(seed)
+    weights = rng.normal(size=(2, 4))
+
+    def policy_fn(batch):
+        flat = np.concatenate([np.asarray(v, dtype=np.float64).reshape(len(v), -1) for v in batch.values()], axis=1)
+        mean = np.tanh(flat[:, :2] @ weights)
+        actions = mean + 0.3 * rng.normal(size=mean.shape)
+        return actions.astype(np.float32), rng.normal(size=len(actions)).astype(np.float32), flat[:, :3]
+
+    return policy_fn
+
+
+def rollouts(n_workers: int, iterations: int = 2):
+    env = make_group_vec_env(POINT_REACH, n_groups=3, group_size=3, chunk_size=2, seed=5, n_workers=n_workers)
+    try:
+        policy_fn = seeded_policy(0)
+        return [env.collect_episodes(policy_fn, i) for i in range(iterations)]
+    finally:
+        env.close()
+
+
+def test_split_evenly_covers_every_env_once():
+    parts = split_evenly(10, 3)
+    assert [len(p) for p in parts] == [3, 4, 3] and [i for p in parts for i in p] == list(range(10))
+
+
+@pytest.mark.parametrize("n_workers", [2, 4])
+def test_workers_give_bit_identical_episodes(n_workers):
+    local, remote = rollouts(1), rollouts(n_workers)
+    for (episodes_a, stats_a), (episodes_b, stats_b) in zip(local, remote, strict=True):
+        assert np.array_equal(stats_a.successes, stats_b.successes)
+        assert np.array_equal(stats_a.episode_lengths, stats_b.episode_lengths)
+        for a, b in zip(episodes_a, episodes_b, strict=True):
+            assert np.array_equal(a.observations, b.observations) and np.array_equal(a.actions, b.actions)
+            assert np.array_equal(a.features, b.features) and a.episode_return == b.episode_return
+            assert (a.task, a.instruction, a.seed, a.group) == (b.task, b.instruction, b.seed, b.group)
+
+
+def test_a_worker_that_raises_is_named_with_its_traceback():
+    with pytest.raises(RolloutWorkerError, match=r"rollout worker \d+ .*raised:[\s\S]*no_such_argument"):
+        make_group_vec_env(POINT_REACH, 2, 2, env_kwargs={"no_such_argument": 1}, n_workers=2)
+    assert not multiprocessing.active_children()
+
+
+def test_a_killed_worker_ends_the_rollout_with_a_clear_error_and_no_orphans():
+    env = make_group_vec_env(POINT_REACH, 2, 2, chunk_size=2, n_workers=2)
+    assert isinstance(env, WorkerGroupRolloutEnv)
+    victim = env._processes[1]
+    os.kill(victim.pid, signal.SIGKILL)
+    victim.join(timeout=5)
+    with pytest.raises(RolloutWorkerError, match=r"rollout worker 1 .*(died|closed its pipe)"):
+        env.collect_episodes(seeded_policy(0), 0)
+    deadline = time.time() + 10
+    while multiprocessing.active_children() and time.time() < deadline:
+        time.sleep(0.1)
+    assert not multiprocessing.active_children()
+    env.close()  # closing again is harmless
+
+
+def test_workers_cannot_carry_a_base_wrapper():
+    with pytest.raises(ValueError, match="n_workers=1 with a base_wrapper"):
+        make_group_vec_env(POINT_REACH, 2, 2, base_wrapper=lambda env: env, n_workers=2)
+
+
+def test_pf_grpo_with_workers_learns_the_same_iteration():
+    from pfrl_gym.algos.pf_grpo import PFGRPO
+
+    def one_iteration(n_workers):
+        model = PFGRPO(
+            "ChunkedPolicy",
+            POINT_REACH,
+            n_groups=2,
+            group_size=2,
+            chunk_size=2,
+            seed=3,
+            n_workers=n_workers,
+            field_warmup_updates=2,
+            pf_updates_per_iteration=2,
+            batch_size=64,
+        )
+        model.learn(1)
+        model.group_env.close()
+        return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+
+    local, remote = one_iteration(1), one_iteration(2)
+    assert local.keys() == remote.keys()
+    assert all(np.array_equal(local[k].numpy(), remote[k].numpy()) for k in local)
