@@ -196,6 +196,17 @@ def test_a_finished_suite_is_not_redone_and_a_view_reuses_its_runs(smoke_out, ca
     assert stamps == {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
 
 
+def test_report_only_runs_nothing_and_lists_the_missing_runs(smoke_out):
+    stamps = {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
+    view = smoke_out / "views" / "two_seeds.md"
+    args = ["benchmark", "--suite", "smoke", "--out", str(smoke_out), "--seeds", "2", "--report", str(view)]
+    assert main([*args, "--report-only"]) == 0
+    report = view.read_text()
+    assert "seed 1: not run yet" in report and "seed 0: not run yet" not in report
+    assert stamps == {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
+    assert not list(smoke_out.glob("runs/*/*/seed1"))
+
+
 def test_the_smoke_suite_on_ray_gives_the_local_results(smoke_out, tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "smoke-ray"

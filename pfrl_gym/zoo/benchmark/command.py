@@ -35,6 +35,11 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
         "--ablations", action="store_true", help="progress_heads also trains the paper's loss ablations (w/o td, ...)"
     )
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (local processes)")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: write the report from the runs already finished (the others listed as not run yet)",
+    )
     parser.add_argument("--out", default=None, help="output folder (default: benchmarks/<suite>)")
     parser.add_argument(
         "--report", default=None, help="markdown report path (default: <out>/results.md); CSV and PNGs beside it"
@@ -67,6 +72,11 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         suite = replace(suite, ablations=True)
     out = Path(args.out) if args.out else Path("benchmarks") / suite.name
     command = "pfrl-zoo " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    if args.report_only:
+        from pfrl_gym.zoo.benchmark.runner import report_finished
+
+        print(f"report: {report_finished(suite, out, command, report=args.report)}")
+        return 0
     executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
     try:
         outcome = run_suite(suite, out, executor, command, threads=args.num_threads, report=args.report)

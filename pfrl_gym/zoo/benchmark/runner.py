@@ -21,7 +21,7 @@ from pfrl_gym.zoo.benchmark.runs import RunKey, RunRecord, demos_dir, execute_ru
 from pfrl_gym.zoo.benchmark.suite import Suite
 from pfrl_gym.zoo.executors import RunExecutor, RunResources, failure_message
 
-__all__ = ["SuiteOutcome", "collect_suite_demos", "run_suite"]
+__all__ = ["SuiteOutcome", "collect_suite_demos", "report_finished", "run_suite"]
 
 
 @dataclass
@@ -62,6 +62,29 @@ def collect_suite_demos(suite: Suite, out_dir: Path, verbose: int = 1) -> None:
         )
 
 
+def suite_keys(suite: Suite) -> list[RunKey]:
+    """Every (task, arm, seed) of the suite, parents before children."""
+    return [RunKey(task, arm, seed) for task in suite.tasks for arm in suite.arms for seed in suite.seeds]
+
+
+def finished_records(suite: Suite, out: Path) -> dict[RunKey, RunRecord]:
+    """The records under ``out`` made with the suite's current fingerprints."""
+    records = {}
+    for key in suite_keys(suite):
+        record = read_record(out, key, suite.fingerprint(key.arm, key.task))
+        if record is not None:
+            records[key] = record
+    return records
+
+
+def report_finished(suite: Suite, out_dir: str | Path, command: str, report: str | Path | None = None) -> Path:
+    """Write the suite's report from its finished runs only; the missing ones are listed as not run yet."""
+    out = Path(out_dir).resolve()
+    records = finished_records(suite, out)
+    missing = {key: "not run yet" for key in suite_keys(suite) if key not in records}
+    return write_report(suite, out, records, {}, missing, command, time.time(), report)
+
+
 def run_suite(
     suite: Suite,
     out_dir: str | Path,
@@ -82,12 +105,8 @@ def run_suite(
     out.mkdir(parents=True, exist_ok=True)
     started = time.time()
     collect_suite_demos(suite, out, verbose)
-    keys = [RunKey(task, arm, seed) for task in suite.tasks for arm in suite.arms for seed in suite.seeds]
-    outcome = SuiteOutcome(records={})
-    for key in keys:
-        record = read_record(out, key, suite.fingerprint(key.arm, key.task))
-        if record is not None:
-            outcome.records[key] = record
+    keys = suite_keys(suite)
+    outcome = SuiteOutcome(records=finished_records(suite, out))
     outcome.reused = len(outcome.records)
     if verbose and outcome.reused:
         print(f"{outcome.reused} of {len(keys)} runs already finished in {out}: kept", flush=True)
