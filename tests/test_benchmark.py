@@ -196,6 +196,29 @@ def test_a_finished_suite_is_not_redone_and_a_view_reuses_its_runs(smoke_out, ca
     assert stamps == {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
 
 
+def test_records_without_models_are_rerun_when_a_child_needs_them(smoke_out, tmp_path, capsys):
+    """A fresh checkout holds committed result.json files but no models: a child to run reruns its parent."""
+    import shutil
+
+    fresh = tmp_path / "fresh"
+    for record in smoke_out.glob("runs/*/*/seed*/result.json"):
+        target = fresh / record.relative_to(smoke_out)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if "bc_grpo" not in record.parts:
+            shutil.copy(record, target)
+    shutil.copytree(next(smoke_out.glob("runs/*/demos")), next(fresh.glob("runs/*")) / "demos")
+    for record in fresh.glob("runs/*/*/seed*/result.json"):  # point the copies at folders that do not exist
+        data = json.loads(record.read_text())
+        record.write_text(json.dumps({**data, "run_path": str(tmp_path / "gone" / data["arm"])}))
+    capsys.readouterr()
+    assert main(["benchmark", "--suite", "smoke", "--out", str(fresh), "--arms", "bc", "bc_grpo"]) == 0
+    out = capsys.readouterr().out
+    assert "bc seed 0 has a record but no model" in out and "done pfrl_gym/PointReach-v0 bc_grpo seed 0" in out
+    assert json.loads((run_dir(fresh, RunKey("pfrl_gym/PointReach-v0", "bc", 0)) / "result.json").read_text())[
+        "run_path"
+    ].startswith(str(fresh))
+
+
 def test_report_only_runs_nothing_and_lists_the_missing_runs(smoke_out):
     stamps = {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
     view = smoke_out / "views" / "two_seeds.md"

@@ -77,6 +77,11 @@ def finished_records(suite: Suite, out: Path) -> dict[RunKey, RunRecord]:
     return records
 
 
+def _has_model(record: RunRecord) -> bool:
+    """Whether the run folder of a record still holds its final model (children start from it)."""
+    return any(Path(record.get("run_path", "")).glob("*.zip")) if record.get("run_path") else False
+
+
 def report_finished(suite: Suite, out_dir: str | Path, command: str, report: str | Path | None = None) -> Path:
     """Write the suite's report from its finished runs only; the missing ones are listed as not run yet."""
     out = Path(out_dir).resolve()
@@ -107,6 +112,12 @@ def run_suite(
     collect_suite_demos(suite, out, verbose)
     keys = suite_keys(suite)
     outcome = SuiteOutcome(records=finished_records(suite, out))
+    for key in keys:  # a child still to run needs its parent's model, not only its record
+        parent = key.parent
+        if key not in outcome.records and parent in outcome.records and not _has_model(outcome.records[parent]):
+            if verbose:
+                print(f"{parent} has a record but no model (a fresh checkout?): running it again for {key}", flush=True)
+            del outcome.records[parent]
     outcome.reused = len(outcome.records)
     if verbose and outcome.reused:
         print(f"{outcome.reused} of {len(keys)} runs already finished in {out}: kept", flush=True)
