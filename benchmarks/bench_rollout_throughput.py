@@ -24,6 +24,7 @@ import torch as th
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 from _report import write_report  # noqa: E402
+from bench_wrapper_overhead import single_env_rate  # noqa: E402
 
 import pfrl_gym  # noqa: E402, F401  (registers the envs)
 from pfrl_gym.algos.groups import make_group_vec_env  # noqa: E402
@@ -39,14 +40,7 @@ CHUNK = 5
 def raw_rate(env_id: str, steps: int = 3000) -> float:
     """Env steps/s of one env with random actions, resetting when an episode ends."""
     env = gym.make(env_id)
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            env.reset()
-    rate = steps / (time.perf_counter() - start)
+    rate = single_env_rate(env, steps)
     env.close()
     return rate
 
