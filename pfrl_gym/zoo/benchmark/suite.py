@@ -183,7 +183,10 @@ class Suite:
         from pfrl_gym.zoo.algos import get_algo
         from pfrl_gym.zoo.config import resolve_config
 
-        config = resolve_config(get_algo(algo), task, overrides=self.arm_hyperparams(arm)).to_dict()
+        try:
+            config = resolve_config(get_algo(algo), task, overrides=self.arm_hyperparams(arm)).to_dict()
+        except ZooError as error:  # the run itself fails with this message, reported like any failed run
+            return {"error": str(error)}
         for key in ("n_timesteps", "source"):
             config.pop(key)
         return config
