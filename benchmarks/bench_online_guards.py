@@ -12,15 +12,14 @@ fraction, the advantage's mean and std), read from each run's ``progress.csv``.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import BENCHMARK_DIR, write_report  # noqa: E402
+
+from pfrl_gym.zoo.benchmark.runs import read_diagnostics  # noqa: E402
 
 VARIANTS = {
     "paper": "no guard, A_prog raw (the paper's update)",
@@ -63,20 +62,6 @@ def records(variant: str) -> list[dict]:
     return [json.loads(p.read_text()) for p in sorted(out_dir(variant).glob("runs/*/*/seed*/result.json"))]
 
 
-def iteration_means(run_path: str) -> dict[str, float]:
-    path = Path(run_path) / "progress.csv"
-    if not path.is_file():
-        return {}
-    with path.open() as file:
-        rows = list(csv.DictReader(file))
-    means = {}
-    for key in ITERATION_KEYS:
-        values = [float(row[key]) for row in rows if row.get(key) not in (None, "")]
-        if values:
-            means[key] = float(np.mean(values))
-    return means
-
-
 def curve_text(record: dict) -> str:
     steps, success = record["curve"]["steps"], record["curve"]["success"]
     return " → ".join(f"{s:.2f}" for s in success) + f" (at {', '.join(f'{k // 1000}k' for k in steps)})"
@@ -99,8 +84,8 @@ def main() -> None:
             if record["arm"] not in ONLINE_ARMS:
                 continue
             task = record["task"].split("-", 1)[1].removesuffix("-v3")
-            means = iteration_means(record["run_path"])
-            cells = [f"{means[k]:.2f}" if k in means else "–" for k in ITERATION_KEYS]
+            found = read_diagnostics(Path(record["run_path"]), tuple(ITERATION_KEYS))
+            cells = [f"{found[k + ':mean']:.2f}" if k + ":mean" in found else "–" for k in ITERATION_KEYS]
             start, final = record["parent_success"], record["success"]
             lines.append(
                 f"| {variant} | {task} | {ONLINE_ARMS[record['arm']]} | {start:.2f} | {final:.2f} | "

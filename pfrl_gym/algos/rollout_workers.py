@@ -34,7 +34,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pfrl_gym.algos.groups import GroupRolloutEnv, MemberSpec
+from pfrl_gym.algos.groups import GroupRolloutEnv, MemberSpec, _check_positive_int, _instruction, _write
 from pfrl_gym.wrappers.success import read_success
 
 __all__ = ["RolloutWorkerError", "WorkerGroupRolloutEnv", "split_evenly"]
@@ -56,11 +56,7 @@ def split_evenly(n_items: int, n_parts: int) -> list[range]:
 def _member_state(env: gym.Env) -> tuple[str | None, str | None]:
     """``(task_name, instruction)`` of a member after its reset (multi-task envs switch both)."""
     task = getattr(env.unwrapped, "task_name", None)
-    try:
-        instruction = env.get_wrapper_attr("instruction")
-    except AttributeError:
-        instruction = None
-    return (None if task is None else str(task)), instruction
+    return (None if task is None else str(task)), _instruction(env)
 
 
 def _stack(observations: list[Any]) -> Any:
@@ -113,17 +109,12 @@ def _worker_main(connection: multiprocessing.connection.Connection, specs: Seque
 
 
 def _describe(env: gym.Env) -> dict[str, Any]:
-    try:
-        chunk_size = int(env.get_wrapper_attr("chunk_size"))
-    except AttributeError:
-        chunk_size = 1
     spec = env.spec
     return {
         "observation_space": env.observation_space,
         "action_space": env.action_space,
         "env_id": None if spec is None else spec.id,
         "max_episode_steps": None if spec is None else spec.max_episode_steps,
-        "chunk_size": chunk_size,
         "state": _member_state(env),
     }
 
@@ -131,11 +122,11 @@ def _describe(env: gym.Env) -> dict[str, Any]:
 class _MemberProxy:
     """What :class:`GroupRolloutEnv` reads of a member env that lives in a worker (spaces, limits, names)."""
 
-    def __init__(self, description: dict[str, Any]):
+    def __init__(self, description: dict[str, Any], chunk_size: int):
         self.observation_space = description["observation_space"]
         self.action_space = description["action_space"]
         self.spec = SimpleNamespace(id=description["env_id"], max_episode_steps=description["max_episode_steps"])
-        self.chunk_size = description["chunk_size"]
+        self.chunk_size = chunk_size
         self.task_name, self.instruction = description["state"]
 
     @property
@@ -172,8 +163,7 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         n_workers: int = 2,
         start_method: str | None = None,
     ):
-        if isinstance(n_workers, bool) or not isinstance(n_workers, (int, np.integer)) or n_workers < 1:
-            raise ValueError(f"n_workers must be a positive int, got {n_workers!r}")
+        _check_positive_int(n_workers, "n_workers")
         if not specs:
             raise ValueError("WorkerGroupRolloutEnv needs at least one member spec")
         if start_method is None:
@@ -193,7 +183,8 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
                 self._connections.append(parent)
                 self._processes.append(process)
             descriptions = [d for k in range(self.n_workers) for d in self._receive(k)]
-            super().__init__([_MemberProxy(d) for d in descriptions], group_size, seed=seed, env_ids=env_ids)
+            proxies = [_MemberProxy(d, spec.chunk_size) for d, spec in zip(descriptions, specs, strict=True)]
+            super().__init__(proxies, group_size, seed=seed, env_ids=env_ids)
         except BaseException:
             self._terminate()
             raise
@@ -205,7 +196,7 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
             self._send(k, ("reset", [int(seeds[j]) for j in part]))
         for k, part in enumerate(self.slices):
             observations, states = self._receive(k)
-            self._write_rows(np.asarray(part), observations)
+            _write(self._obs, np.asarray(part), observations)
             for j, state in zip(part, states, strict=True):
                 self.envs[j].task_name, self.envs[j].instruction = state
 
@@ -221,7 +212,7 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         rewards, ended, successes, chunk_steps = [], [], [], []
         for k, mine in asked:
             observations, rewards_k, ended_k, successes_k, steps_k = self._receive(k)
-            self._write_rows(mine, observations)
+            _write(self._obs, mine, observations)
             rewards += rewards_k
             ended += ended_k
             successes += successes_k
@@ -229,27 +220,24 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         infos = [{"is_success": s, "chunk_steps": c} for s, c in zip(successes, chunk_steps, strict=True)]
         return rewards, ended, successes, chunk_steps, infos
 
-    def _write_rows(self, rows: np.ndarray, observations: Any) -> None:
-        if isinstance(self._obs, dict):
-            for key, array in self._obs.items():
-                array[rows] = observations[key]
-        else:
-            self._obs[rows] = observations
-
     # --- transport and shutdown ---------------------------------------------------------------------
+
+    def _died(self, k: int) -> RolloutWorkerError:
+        """End every worker and describe worker ``k``'s death."""
+        process, envs = self._processes[k], self.slices[k]
+        self._terminate()
+        return RolloutWorkerError(
+            f"rollout worker {k} (pid {process.pid}) died with exit code {process.exitcode} while stepping envs "
+            f"{envs.start}-{envs.stop - 1}; the run stops here (the last checkpoint is intact). Out of memory? "
+            "Try fewer envs per worker."
+        )
 
     def _send(self, k: int, message: tuple[str, Any]) -> None:
         try:
             self._connections[k].send(message)
         except (BrokenPipeError, ConnectionResetError, OSError) as error:
-            process = self._processes[k]
-            process.join(timeout=1)
-            self._terminate()
-            raise RolloutWorkerError(
-                f"rollout worker {k} (pid {process.pid}) died with exit code {process.exitcode} before "
-                f"stepping envs {self.slices[k].start}-{self.slices[k].stop - 1}; the run stops here (the last "
-                "checkpoint is intact). Out of memory? Try fewer envs per worker."
-            ) from error
+            self._processes[k].join(timeout=1)
+            raise self._died(k) from error
 
     def _receive(self, k: int) -> Any:
         """Worker ``k``'s reply; raises :class:`RolloutWorkerError` (and ends every worker) if it failed or died."""
@@ -257,11 +245,7 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         try:
             while not connection.poll(POLL_SECONDS):
                 if not process.is_alive():
-                    raise RolloutWorkerError(
-                        f"rollout worker {k} (pid {process.pid}) died with exit code {process.exitcode} "
-                        f"while stepping envs {self.slices[k].start}-{self.slices[k].stop - 1}; the run stops "
-                        "here (the last checkpoint is intact). Out of memory? Try fewer envs per worker."
-                    )
+                    raise self._died(k)
             status, payload = connection.recv()
         except (EOFError, ConnectionResetError, BrokenPipeError) as error:
             self._terminate()
@@ -269,9 +253,6 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
                 f"rollout worker {k} (pid {process.pid}) closed its pipe (exit code {process.exitcode}); "
                 "the run stops here (the last checkpoint is intact)"
             ) from error
-        except RolloutWorkerError:
-            self._terminate()
-            raise
         if status == "error":
             self._terminate()
             raise RolloutWorkerError(f"rollout worker {k} (pid {process.pid}) raised:\n{payload}")

@@ -262,19 +262,18 @@ def reset_start(seed: int | None, options: dict[str, Any] | None, count: int, rn
     return int(rng.integers(count))
 
 
-def touching_object(sawyer_env: Any, object_geom_id: int) -> bool:
+def touching_object(sawyer_env: Any, object_geom_id: int, pad_geom_ids: tuple[int, int] | None = None) -> bool:
     """Whether both gripper pads push on the geom ``object_geom_id`` (Meta-World's ``SawyerXYZEnv.touching_object``).
 
     The same rule as Meta-World's: the normal forces (``efc_force`` at each contact's
     ``efc_address``) of the contacts between a pad and the object, summed in contact order,
     must be positive for both pads. The contacts are picked with array comparisons on
     ``data.contact.geom`` instead of a Python loop over contact objects.
+
+    :param pad_geom_ids: the left and right pad geoms (``None``: looked up by name).
     """
     data = sawyer_env.data
-    pads = sawyer_env.__dict__.get("_pad_geom_ids")
-    if pads is None:
-        pads = (data.geom("leftpad_geom").id, data.geom("rightpad_geom").id)
-        sawyer_env._pad_geom_ids = pads
+    pads = _pad_geom_ids(sawyer_env) if pad_geom_ids is None else pad_geom_ids
     contacts = data.contact
     geoms = contacts.geom
     on_object = (geoms == object_geom_id).any(axis=1)
@@ -286,7 +285,13 @@ def touching_object(sawyer_env: Any, object_geom_id: int) -> bool:
 
 def bind_fast_contact_check(sawyer_env: Any) -> None:
     """Make ``sawyer_env.touching_object`` :func:`touching_object` (this instance only; same results)."""
-    sawyer_env.touching_object = functools.partial(touching_object, sawyer_env)
+    sawyer_env.touching_object = functools.partial(
+        touching_object, sawyer_env, pad_geom_ids=_pad_geom_ids(sawyer_env)
+    )
+
+
+def _pad_geom_ids(sawyer_env: Any) -> tuple[int, int]:
+    return sawyer_env.data.geom("leftpad_geom").id, sawyer_env.data.geom("rightpad_geom").id
 
 
 class MetaWorldEnv(gym.Env):

@@ -69,9 +69,10 @@ def suite_keys(suite: Suite) -> list[RunKey]:
 
 def finished_records(suite: Suite, out: Path) -> dict[RunKey, RunRecord]:
     """The records under ``out`` made with the suite's current fingerprints."""
+    fingerprints = {(task, arm): suite.fingerprint(arm, task) for task in suite.tasks for arm in suite.arms}
     records = {}
-    for key in suite_keys(suite):
-        record = read_record(out, key, suite.fingerprint(key.arm, key.task))
+    for key in suite_keys(suite):  # the fingerprint does not depend on the seed
+        record = read_record(out, key, fingerprints[key.task, key.arm])
         if record is not None:
             records[key] = record
     return records
@@ -79,7 +80,8 @@ def finished_records(suite: Suite, out: Path) -> dict[RunKey, RunRecord]:
 
 def _has_model(record: RunRecord) -> bool:
     """Whether the run folder of a record still holds its final model (children start from it)."""
-    return any(Path(record.get("run_path", "")).glob("*.zip")) if record.get("run_path") else False
+    run_path = record.get("run_path")
+    return bool(run_path) and any(Path(run_path).glob("*.zip"))
 
 
 def report_finished(suite: Suite, out_dir: str | Path, command: str, report: str | Path | None = None) -> Path:

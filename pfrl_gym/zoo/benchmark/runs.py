@@ -20,6 +20,7 @@ import json
 import os
 import time
 import traceback
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ from pfrl_gym.zoo.errors import ZooError
 from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, load_evaluations, task_success_rates
 from pfrl_gym.zoo.provenance import git_commit
 
-__all__ = ["RunKey", "RunRecord", "demos_dir", "execute_run", "read_record", "run_dir"]
+__all__ = ["RunKey", "RunRecord", "demos_dir", "execute_run", "read_diagnostics", "read_record", "run_dir"]
 
 RESULT_FILE = "result.json"
 ERROR_FILE = "error.txt"
@@ -112,15 +113,15 @@ def _write_record(folder: Path, record: RunRecord) -> None:
     os.replace(temporary, folder / RESULT_FILE)
 
 
-def _diagnostics(run_path: Path) -> dict[str, float]:
-    """``<key>`` (last value) and ``<key>:mean`` of :data:`DIAGNOSTIC_KEYS` in the run's ``progress.csv``."""
+def read_diagnostics(run_path: Path, keys: Sequence[str] = DIAGNOSTIC_KEYS) -> dict[str, float]:
+    """``<key>`` (last value) and ``<key>:mean`` of ``keys`` in the run's ``progress.csv``."""
     path = run_path / "progress.csv"
     if not path.is_file():
         return {}
     with path.open() as file:
         rows = list(csv.DictReader(file))
     found: dict[str, float] = {}
-    for key in DIAGNOSTIC_KEYS:
+    for key in keys:
         values = [float(row[key]) for row in rows if row.get(key) not in (None, "")]
         if values:
             found[key] = values[-1]
@@ -169,7 +170,7 @@ def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: 
         "step_unit": "gradient steps" if offline else "env steps",
         "curve": {"steps": steps_curve, "success": success_curve},
         "eval_seconds": eval_seconds,
-        "diagnostics": _diagnostics(result.run.path),
+        "diagnostics": read_diagnostics(result.run.path),
         "parent_success": parent["success"] if parent is not None else None,
         "task_success": task_success,  # final success per task of a multi-task env (else empty)
     }
