@@ -27,6 +27,10 @@ VARIANTS = {
     "shaped": "target_kl 0.02 + dual clip 3; A_prog - group mean, / group std, clipped to 3",
     "lr": "learning rate 2e-5 (zoo default 1e-4) + dual clip 3, all epochs; A_prog raw",
     "lr-shaped": "learning rate 2e-5 + dual clip 3; A_prog - group mean, / group std, clipped to 3",
+    "prototype-diag": "lr rerun (GRPO and PF-GRPO) on the machine of the variants below, with dense-reward diagnostics",
+    "failure-group": "as lr; failures toward the mean terminal of their group's successes (prototype without one)",
+    "failure-none": "as lr; failures get A_prog = 0 (the progress term refines successes only)",
+    "lambda-0.25": "as lr; lambda_prog 0.25",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}
 #: progress.csv columns summarised per run (mean over its iterations)
@@ -39,6 +43,9 @@ ITERATION_KEYS = {
     "train/advantage_std": "A std",
     "rollout/success_rate": "rollout success",
     "rollout/all_fail_groups": "all-fail groups",
+    "progress/voc_failure": "VOC failures",
+    "progress/dense_corr_failure": "V~dense, failures",
+    "progress/failure_ranking_corr": "failure ranking",
 }
 
 

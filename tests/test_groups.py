@@ -181,6 +181,10 @@ def test_collect_episodes_one_masked_episode_per_env(chunk_size):
         assert episode.env_index == j and episode.group == j // 2 and episode.seed == 1 + j // 2
         assert episode.env_steps == n_env_steps == venv.envs[j].unwrapped.step_calls  # never stepped after the end
         assert episode.episode_return == n_env_steps
+        # per decision step: the chunk's summed env rewards (1 per env step here)
+        np.testing.assert_array_equal(
+            episode.rewards, [min(chunk_size, n_env_steps - chunk_size * t) for t in range(n_chunks)]
+        )
         assert episode.num_steps == n_chunks
         assert episode.observations.shape == (n_chunks + 1, venv.flat_dim)
         assert episode.actions.shape == (n_chunks, venv.action_dim)

@@ -12,9 +12,9 @@ import torch
 from conftest import Recorder
 from stable_baselines3.common.logger import Logger
 
-from pfrl_gym.algos.groups import make_group_vec_env
+from pfrl_gym.algos.groups import GroupEpisode, make_group_vec_env
 from pfrl_gym.algos.pf_awr import PFAWR
-from pfrl_gym.algos.pf_grpo import PFGRPO, grpo_advantages
+from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, grpo_advantages
 from pfrl_gym.data import Trajectory
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 from pfrl_gym.wrappers.instruction import InstructionWrapper
@@ -341,3 +341,61 @@ def test_episode_aggregation_weighs_every_rollout_the_same(weak_bc):
     assert len(kept) and np.allclose(kept, kept[0], rtol=1e-5)  # each kept episode weighs the same
     assert np.all(per_episode[~np.array(mixed)] == 0)  # uniform groups are skipped
     assert weights[weights > 0].mean() == pytest.approx(1.0, rel=1e-5)
+
+
+@pytest.mark.parametrize("failure_goal", ["none", "group"])
+def test_failure_goals(weak_bc, failure_goal):
+    def first_iteration(**kwargs):
+        model = quick_model(weak_bc, **kwargs)  # seeds torch's sampler: both runs draw the same rollouts
+        model.warm_up_field(50, 64, model._encoder())
+        return model.collect_and_score()
+
+    episodes, stats, advantages, _ = first_iteration(failure_goal=failure_goal)
+    _, _, prototype_advantages, _ = first_iteration()
+    group_advantage = grpo_advantages(stats.successes).reshape(-1)
+    mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
+    assert (~stats.successes).any(), "the weak BC start should fail some rollouts"
+    for j, episode in enumerate(episodes):
+        if episode.success:  # successes are scored toward their own terminal in every variant
+            np.testing.assert_allclose(advantages[j], prototype_advantages[j], atol=1e-5)
+        elif failure_goal == "none":
+            np.testing.assert_allclose(advantages[j], group_advantage[j], atol=1e-6)  # A_prog = 0
+        elif not mixed[episode.group]:  # no success in the group: the task prototype, as the paper
+            np.testing.assert_allclose(advantages[j], prototype_advantages[j], atol=1e-5)
+    if failure_goal == "group" and mixed.any():
+        j = next(j for j, e in enumerate(episodes) if not e.success and mixed[e.group])
+        assert not np.allclose(advantages[j], prototype_advantages[j])
+    with pytest.raises(ValueError, match="failure_goal"):
+        quick_model(weak_bc, failure_goal="nearest")
+
+
+def _episode(rewards, success, group=0) -> GroupEpisode:
+    steps = len(rewards)
+    return GroupEpisode(
+        observations=np.zeros((steps + 1, 1), np.float32),
+        actions=np.zeros((steps, 1), np.float32),
+        log_probs=np.zeros(steps, np.float32),
+        features=None,
+        success=success,
+        env_steps=steps,
+        episode_return=float(np.sum(rewards)),
+        group=group,
+        env_index=0,
+        task="t",
+        instruction=None,
+        seed=0,
+        rewards=np.asarray(rewards, np.float32),
+    )
+
+
+def test_dense_reward_agreement():
+    rising = np.arange(5, dtype=np.float32)
+    episodes = [_episode(rising, True), _episode(rising, False), _episode(rising[::-1].copy(), False)]
+    values = [np.arange(6, dtype=np.float32) - 5.0, np.arange(6.0) - 9.0, np.arange(6.0) - 7.0]
+    metrics = dense_reward_agreement(episodes, values)
+    assert metrics["progress/dense_corr_success"] == pytest.approx(1.0)
+    assert metrics["progress/dense_corr_failure"] == pytest.approx(0.0)  # one agrees, one is reversed
+    # the failure ending at the higher reward (4 vs 0) has the lower final value (-4 vs -2): ranked backwards
+    assert metrics["progress/failure_ranking_corr"] == pytest.approx(-1.0)
+    assert dense_reward_agreement([_episode(np.ones(5), False)], [values[1]]) == {}  # a sparse (constant) reward
+    assert "progress/dense_corr_failure" not in dense_reward_agreement(episodes, [values[0], None, None])

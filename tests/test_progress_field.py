@@ -38,9 +38,7 @@ def test_backward_and_stalled_chunks_get_less_advantage(trained_field):
     away = start - 0.1 * (goal - start) / np.linalg.norm(goal - start)
 
     def advantage_of_first_step(next_position):
-        positions = [start, next_position] + [
-            goal + (next_position - goal) * (1 - k / 12) for k in range(1, 13)
-        ]
+        positions = [start, next_position] + [goal + (next_position - goal) * (1 - k / 12) for k in range(1, 13)]
         observations = np.array([np.concatenate([p, goal]) for p in positions], dtype=np.float32)
         return trained_field.advantage(observations, task="point-reach", success=True)[0]
 
@@ -57,9 +55,7 @@ def test_failure_uses_prototype_and_success_uses_own_terminal(trained_field, poi
         z = trained_field.target_head.embed(torch.as_tensor(failure.observations))
         expected_values = -torch.linalg.norm(z - prototype, dim=-1).numpy()
     expected = -1.0 + expected_values[1:] - expected_values[:-1]
-    np.testing.assert_allclose(
-        trained_field.advantage(failure.observations, "point-reach", False), expected, atol=1e-5
-    )
+    np.testing.assert_allclose(trained_field.advantage(failure.observations, "point-reach", False), expected, atol=1e-5)
 
     success = next(tr for tr in point_reach_demos if tr.success)
     with torch.no_grad():
@@ -73,10 +69,31 @@ def test_failure_uses_prototype_and_success_uses_own_terminal(trained_field, poi
     )
 
 
+def test_group_goals_score_failures_toward_their_groups_successes(trained_field, point_reach_demos):
+    successes = [tr for tr in point_reach_demos if tr.success][:2]
+    failures = [tr for tr in point_reach_demos if not tr.success][:2]
+    # group 0: two successes and a failure; group 1: a failure alone (keeps the task prototype)
+    trajectories = [successes[0], failures[0], successes[1], failures[1]]
+    groups = [0, 0, 0, 1]
+    grouped = trained_field.trajectory_values(trajectories, groups=groups)
+    plain = trained_field.trajectory_values(trajectories)
+    with torch.no_grad():
+        embed = trained_field.target_head.embed
+        goal = (
+            embed(torch.as_tensor(successes[0].observations[-1:]))
+            + embed(torch.as_tensor(successes[1].observations[-1:]))
+        ) / 2
+        expected = -torch.linalg.norm(embed(torch.as_tensor(failures[0].observations)) - goal, dim=-1).numpy()
+    np.testing.assert_allclose(grouped[1], expected, atol=1e-5)
+    assert not np.allclose(grouped[1], plain[1])  # the prototype is another goal
+    for k in (0, 2, 3):  # successes keep their own terminal, a lone failure the prototype
+        np.testing.assert_array_equal(grouped[k], plain[k])
+    with pytest.raises(ValueError, match="group indices"):
+        trained_field.trajectory_values(trajectories, groups=[0, 0])
+
+
 def test_failure_of_unseen_task_has_zero_advantage(trained_field):
-    trained_field.add_trajectory(
-        np.random.rand(6, 4).astype(np.float32), success=False, task="never-succeeded"
-    )
+    trained_field.add_trajectory(np.random.rand(6, 4).astype(np.float32), success=False, task="never-succeeded")
     assert not trained_field.prototype_ready("never-succeeded")
     adv = trained_field.advantage(np.random.rand(6, 4).astype(np.float32), "never-succeeded", success=False)
     assert np.all(adv == 0.0)

@@ -79,6 +79,9 @@ class GroupEpisode:
     :param task: task name (``env.unwrapped.task_name``, else the env id).
     :param instruction: the instruction text, ``None`` if the env has none.
     :param seed: the reset seed, shared by the whole group.
+    :param rewards: ``(T,)`` float32, the env reward of each decision step (summed over its chunk's env
+        steps); not the GRPO reward (that is ``success``), kept for diagnostics such as how the field's
+        value follows an env's own shaped reward.
     """
 
     observations: np.ndarray
@@ -93,6 +96,7 @@ class GroupEpisode:
     task: str
     instruction: str | None
     seed: int
+    rewards: np.ndarray | None = None
 
     @property
     def num_steps(self) -> int:
@@ -403,6 +407,7 @@ class GroupRolloutEnv:
         flat = np.zeros((self.num_envs, max_steps + 1, self.flat_dim), dtype=np.float32)
         actions = np.zeros((self.num_envs, max_steps, self.action_dim), dtype=np.float32)
         log_probs = np.zeros((self.num_envs, max_steps), dtype=np.float32)
+        rewards = np.zeros((self.num_envs, max_steps), dtype=np.float32)
         features: np.ndarray | None = None
         lengths = np.zeros(self.num_envs, dtype=np.int64)
         step_actions = np.zeros((self.num_envs, self.action_dim), dtype=self.action_space.dtype)
@@ -426,14 +431,14 @@ class GroupRolloutEnv:
                 features[index, t] = h
             step_actions[index] = np.clip(chunk, low, high) if clip_actions else chunk
             lengths[index] += 1
-            self._advance(index, step_actions)
+            rewards[index, t] = self._advance(index, step_actions)[0]
             t += 1
         rows = np.arange(self.num_envs)
         flat[rows, lengths] = flatten_observations(self.observation_space, observations)
         if features is not None and terminal_features:
             features[rows, lengths] = self._call_policy(policy_fn, _copy(observations), self.num_envs)[2]
         episodes = [
-            self._episode(j, flat, actions, log_probs, features, int(lengths[j]), terminal_features)
+            self._episode(j, flat, actions, log_probs, rewards, features, int(lengths[j]), terminal_features)
             for j in range(self.num_envs)
         ]
         stats = RolloutStats(
@@ -480,6 +485,7 @@ class GroupRolloutEnv:
         flat: np.ndarray,
         actions: np.ndarray,
         log_probs: np.ndarray,
+        rewards: np.ndarray,
         features: np.ndarray | None,
         length: int,
         terminal_features: bool,
@@ -499,6 +505,7 @@ class GroupRolloutEnv:
             task=_task_name(self.envs[j], self.env_ids[group]),  # read after the reset: multi-task envs switch
             instruction=_instruction(self.envs[j]),
             seed=int(self.group_seeds[group]),
+            rewards=rewards[j, :length].copy(),
         )
 
     def close(self) -> None:

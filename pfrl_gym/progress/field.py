@@ -414,13 +414,23 @@ class ProgressField:
 
     @torch.no_grad()
     def trajectory_values(
-        self, trajectories: Sequence[Trajectory], encoder: Encoder | None = None
+        self,
+        trajectories: Sequence[Trajectory],
+        encoder: Encoder | None = None,
+        groups: Sequence[int] | None = None,
     ) -> list[np.ndarray | None]:
         """``V_bar(o_t, o_g)`` for ``t = 0 .. T`` of each trajectory (target head), in one forward.
 
         The goal is the trajectory's own terminal for successes and its task prototype
         for failures (eq. progress_advantage). A failure whose task has no prototype yet
         gets ``None``.
+
+        :param groups: a group index per trajectory, where the trajectories of a group share their
+            initial state (GRPO groups). Given, a failure whose group holds successes is scored toward
+            the mean embedding of those successes' terminals: the prototype rule (an average of
+            successful terminal embeddings) restricted to the failure's own start, whose goal is the
+            one it missed, rather than the task's average over every start. Failures of groups
+            without a success keep the task prototype.
         """
         if not trajectories:
             return []
@@ -428,9 +438,11 @@ class ProgressField:
         features = self._features(np.concatenate([tr.observations for tr in trajectories]), encoder)
         per_trajectory = self.target_head.embed(features).split(lengths)
         tasks = [self.task_index(tr.task) if self.buffer is not None else -1 for tr in trajectories]
-        goals, valid = self._advantage_goals(
-            torch.stack([z[-1] for z in per_trajectory]), tasks, [tr.success for tr in trajectories]
-        )
+        terminals = torch.stack([z[-1] for z in per_trajectory])
+        successes = [tr.success for tr in trajectories]
+        goals, valid = self._advantage_goals(terminals, tasks, successes)
+        if groups is not None:
+            _use_group_goals(goals, valid, terminals, successes, groups)
         values: list[np.ndarray | None] = []
         for trajectory, z, goal, ok in zip(trajectories, per_trajectory, goals, valid.tolist(), strict=True):
             if not ok:
@@ -580,6 +592,24 @@ class ProgressField:
 
 
 # ---------------------------------------------------------------------- helpers
+def _use_group_goals(
+    goals: torch.Tensor, valid: torch.Tensor, terminals: torch.Tensor, successes: Sequence[bool], groups: Sequence[int]
+) -> None:
+    """In place: each failure of a group with successes takes the mean of their terminal embeddings as goal."""
+    groups = np.asarray(groups)
+    if len(groups) != len(successes):
+        raise ValueError(f"{len(successes)} trajectories but {len(groups)} group indices")
+    success = np.asarray(successes, dtype=bool)
+    for group in np.unique(groups[success]):
+        members = groups == group
+        failed = np.flatnonzero(members & ~success)
+        if len(failed):
+            failed_rows = torch.as_tensor(failed, device=goals.device)
+            reached = torch.as_tensor(np.flatnonzero(members & success), device=goals.device)
+            goals[failed_rows] = terminals[reached].mean(dim=0)
+            valid[failed_rows] = True
+
+
 def advantages_from_values(
     values: Sequence[np.ndarray | None], num_steps: Sequence[int], stride: int
 ) -> list[np.ndarray]:

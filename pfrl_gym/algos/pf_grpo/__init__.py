@@ -1,21 +1,25 @@
 """PF-GRPO (online PF-RL); ``lambda_prog=0`` is plain GRPO."""
 
 from pfrl_gym.algos.pf_grpo.pf_grpo import (
+    FAILURE_GOALS,
     LOSS_AGGREGATIONS,
     PFGRPO,
     PROGRESS_BASELINES,
     PROGRESS_SCALINGS,
     clipped_surrogate,
+    dense_reward_agreement,
     grpo_advantages,
     shape_progress_advantages,
 )
 
 __all__ = [
+    "FAILURE_GOALS",
     "LOSS_AGGREGATIONS",
     "PROGRESS_BASELINES",
     "PROGRESS_SCALINGS",
     "PFGRPO",
     "clipped_surrogate",
+    "dense_reward_agreement",
     "grpo_advantages",
     "shape_progress_advantages",
 ]

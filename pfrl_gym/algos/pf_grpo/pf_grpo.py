@@ -27,13 +27,16 @@ from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField, advantages_from_values
+from pfrl_gym.progress.metrics import rank_correlation
 
 __all__ = [
+    "FAILURE_GOALS",
     "LOSS_AGGREGATIONS",
     "PROGRESS_BASELINES",
     "PROGRESS_SCALINGS",
     "PFGRPO",
     "clipped_surrogate",
+    "dense_reward_agreement",
     "grpo_advantages",
     "shape_progress_advantages",
 ]
@@ -47,6 +50,10 @@ PROGRESS_SCALINGS = ("none", "std")
 #: how the surrogate is averaged: over chunks (every decision counts once, DAPO's token-level mean),
 #: or per episode first (every rollout counts once whatever its length, GRPO's sequence mean)
 LOSS_AGGREGATIONS = ("chunk", "episode")
+#: the goal a failed rollout's ``A_prog`` is measured toward: the task prototype (the paper), the mean
+#: terminal embedding of the successes in its own group (same start; the prototype where the group has
+#: none), or no goal at all (failures get ``A_prog = 0``: the progress term refines successes only)
+FAILURE_GOALS = ("prototype", "group", "none")
 
 
 def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -174,6 +181,8 @@ class PFGRPO(IterationLearner):
         (:func:`shape_progress_advantages`).
     :param progress_scaling: ``A_prog`` scaling, one of :data:`PROGRESS_SCALINGS`.
     :param progress_clip: bound of ``|A_prog|`` after baseline and scaling (``None``: none).
+    :param failure_goal: what failed rollouts are scored toward, one of :data:`FAILURE_GOALS`
+        (``"prototype"``: the paper).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
@@ -220,6 +229,7 @@ class PFGRPO(IterationLearner):
         progress_baseline: str = "none",
         progress_scaling: str = "none",
         progress_clip: float | None = None,
+        failure_goal: str = "prototype",
         loss_aggregation: str = "chunk",
         skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
@@ -258,7 +268,10 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"dual_clip must be > 1 (or None), got {dual_clip!r}")
         if loss_aggregation not in LOSS_AGGREGATIONS:
             raise ValueError(f"loss_aggregation must be one of {LOSS_AGGREGATIONS}, got {loss_aggregation!r}")
+        if failure_goal not in FAILURE_GOALS:
+            raise ValueError(f"failure_goal must be one of {FAILURE_GOALS}, got {failure_goal!r}")
         shape_progress_advantages([], [], progress_baseline, progress_scaling, progress_clip)  # checks the options
+        self.failure_goal = failure_goal
         self.target_kl, self.dual_clip = target_kl, dual_clip
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
@@ -392,9 +405,12 @@ class PFGRPO(IterationLearner):
                 cached = self.features == "policy"
                 scored = [Trajectory(e.features if cached else e.observations, e.success, e.task) for e in episodes]
                 score_encoder = None if cached else self._encoder()
-                values = self.progress_field.trajectory_values(scored, score_encoder)
+                groups = [e.group for e in episodes] if self.failure_goal == "group" else None
+                values = self.progress_field.trajectory_values(scored, score_encoder, groups)
                 if self.lambda_prog:
                     raw = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
+                    if self.failure_goal == "none":
+                        raw = [a if e.success else np.zeros_like(a) for a, e in zip(raw, episodes, strict=True)]
                     metrics.update(_statistics("progress/raw_advantage", raw))
                     progress = shape_progress_advantages(
                         raw, [e.group for e in episodes], self.progress_baseline, self.progress_scaling,
@@ -404,6 +420,7 @@ class PFGRPO(IterationLearner):
                 if progress is not None:
                     metrics.update(self._progress_metrics(episodes, progress))
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
+                metrics.update(dense_reward_agreement(episodes, values))
         group_advantage = grpo_advantages(stats.successes).reshape(-1)
         advantages = []
         for j, episode in enumerate(episodes):
@@ -600,6 +617,42 @@ class PFGRPO(IterationLearner):
         model._setup_model()
         model.set_parameters(params, exact_match=True, device=device)
         return model
+
+
+def dense_reward_agreement(
+    episodes: Sequence[GroupEpisode], values: Sequence[np.ndarray | None], prefix: str = "progress"
+) -> dict[str, float]:
+    """How the field's values follow the env's own reward where that reward is shaped (a diagnostic only).
+
+    Meta-World's dense reward is a level of task progress, so the reward of chunk ``t`` (which
+    ends at ``o_{t+1}``) orders states as a good ``V_bar(o_{t+1}, o_g)`` should. Reports the mean
+    Spearman correlation of the two along each rollout, over successes and failures apart
+    (``dense_corr_success`` / ``dense_corr_failure``), and, in every group with at least two
+    scored failures, the rank correlation of the failures' final values with their final chunk
+    rewards (``failure_ranking_corr``: does the field rank a group's failures as the shaping
+    does? that ranking is all ``A_prog`` adds where GRPO has no signal). Episodes without values
+    (no goal yet) are skipped; empty when every reward sequence is constant (a sparse reward).
+    """
+    scored = [
+        (e, v)
+        for e, v in zip(episodes, values, strict=True)
+        if v is not None and e.rewards is not None and e.num_steps >= 2
+    ]
+    if not any(np.ptp(e.rewards) > 0 for e, _ in scored):
+        return {}
+    metrics: dict[str, float] = {}
+    for label, wanted in (("dense_corr_success", True), ("dense_corr_failure", False)):
+        along = [rank_correlation(v[1 : e.num_steps + 1], e.rewards) for e, v in scored if e.success == wanted]
+        if along:
+            metrics[f"{prefix}/{label}"] = float(np.mean(along))
+    rankings = []
+    for group in sorted({e.group for e, _ in scored}):
+        failed = [(e, v) for e, v in scored if e.group == group and not e.success]
+        if len(failed) >= 2:
+            rankings.append(rank_correlation([v[-1] for _, v in failed], [e.rewards[-1] for e, _ in failed]))
+    if rankings:
+        metrics[f"{prefix}/failure_ranking_corr"] = float(np.mean(rankings))
+    return metrics
 
 
 def _statistics(prefix: str, values: Sequence[np.ndarray]) -> dict[str, float]:
