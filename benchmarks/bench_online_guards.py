@@ -69,6 +69,39 @@ def records(variant: str) -> list[dict]:
     return [json.loads(p.read_text()) for p in sorted(out_dir(variant).glob("runs/*/*/seed*/result.json"))]
 
 
+def summary_file(variant: str) -> Path:
+    return out_dir(variant) / "summary.json"
+
+
+def summarise(variant: str) -> list[dict]:
+    """One row per online run of ``variant``: start, final, curve and the per-iteration means.
+
+    Written to ``<variant>/summary.json`` whenever the runs are on disk and read back when they are
+    not (run folders are not committed), so a report on a fresh checkout keeps every variant.
+    """
+    rows = []
+    for record in sorted(records(variant), key=lambda r: (r["task"], r["arm"])):
+        if record["arm"] not in ONLINE_ARMS:
+            continue
+        found = read_diagnostics(Path(record["run_path"]), tuple(ITERATION_KEYS))
+        rows.append(
+            {
+                "task": record["task"],
+                "arm": record["arm"],
+                "start": record["parent_success"],
+                "final": record["success"],
+                "curve": record["curve"],
+                "iteration_means": {k: found[k + ":mean"] for k in ITERATION_KEYS if k + ":mean" in found},
+                "commit": record.get("commit"),
+            }
+        )
+    if rows:
+        summary_file(variant).write_text(json.dumps(rows, indent=1) + "\n")
+    elif summary_file(variant).is_file():
+        rows = json.loads(summary_file(variant).read_text())
+    return rows
+
+
 def curve_text(record: dict) -> str:
     steps, success = record["curve"]["steps"], record["curve"]["success"]
     return " → ".join(f"{s:.2f}" for s in success) + f" (at {', '.join(f'{k // 1000}k' for k in steps)})"
@@ -87,18 +120,16 @@ def main() -> None:
     lines = [header, "|---|---|---|---:|---:|---:|" + "---:|" * len(ITERATION_KEYS)]
     curves = []
     for variant in VARIANTS:
-        for record in sorted(records(variant), key=lambda r: (r["task"], r["arm"])):
-            if record["arm"] not in ONLINE_ARMS:
-                continue
-            task = record["task"].split("-", 1)[1].removesuffix("-v3")
-            found = read_diagnostics(Path(record["run_path"]), tuple(ITERATION_KEYS))
-            cells = [f"{found[k + ':mean']:.2f}" if k + ":mean" in found else "–" for k in ITERATION_KEYS]
-            start, final = record["parent_success"], record["success"]
+        for row in summarise(variant):
+            task = row["task"].split("-", 1)[1].removesuffix("-v3")
+            means = row["iteration_means"]
+            cells = [f"{means[k]:.2f}" if k in means else "–" for k in ITERATION_KEYS]
+            start, final = row["start"], row["final"]
             lines.append(
-                f"| {variant} | {task} | {ONLINE_ARMS[record['arm']]} | {start:.2f} | {final:.2f} | "
+                f"| {variant} | {task} | {ONLINE_ARMS[row['arm']]} | {start:.2f} | {final:.2f} | "
                 f"{final - start:+.2f} | " + " | ".join(cells) + " |"
             )
-            curves.append(f"- {variant}, {task}, {ONLINE_ARMS[record['arm']]}: {curve_text(record)}")
+            curves.append(f"- {variant}, {task}, {ONLINE_ARMS[row['arm']]}: {curve_text(row)}")
     variants = "\n".join(
         f"- **{name}**: {what} (`{suite_file(name).relative_to(BENCHMARK_DIR.parent)}`)"
         for name, what in VARIANTS.items()
