@@ -45,6 +45,7 @@ ITERATION_KEYS = {
     "rollout/all_fail_groups": "all-fail groups",
     "progress/voc_failure": "VOC failures",
     "progress/dense_corr_failure": "V~dense, failures",
+    "progress/dense_step_corr_failure": "ΔV~Δdense, failures",
     "progress/failure_ranking_corr": "failure ranking",
 }
 

@@ -395,6 +395,11 @@ def test_dense_reward_agreement():
     metrics = dense_reward_agreement(episodes, values)
     assert metrics["progress/dense_corr_success"] == pytest.approx(1.0)
     assert metrics["progress/dense_corr_failure"] == pytest.approx(0.0)  # one agrees, one is reversed
+    # per-chunk changes: values and rewards rise by constant steps (no order among the changes) -> 0
+    assert metrics["progress/dense_step_corr_success"] == pytest.approx(0.0)
+    wobbly = np.array([0.0, 2.0, 1.0, 3.0, 2.0], np.float32)
+    along = dense_reward_agreement([_episode(wobbly, False)], [np.concatenate([[0.0], wobbly - 9.0])])
+    assert along["progress/dense_step_corr_failure"] == pytest.approx(1.0)
     # the failure ending at the higher reward (4 vs 0) has the lower final value (-4 vs -2): ranked backwards
     assert metrics["progress/failure_ranking_corr"] == pytest.approx(-1.0)
     assert dense_reward_agreement([_episode(np.ones(5), False)], [values[1]]) == {}  # a sparse (constant) reward

@@ -627,7 +627,10 @@ def dense_reward_agreement(
     Meta-World's dense reward is a level of task progress, so the reward of chunk ``t`` (which
     ends at ``o_{t+1}``) orders states as a good ``V_bar(o_{t+1}, o_g)`` should. Reports the mean
     Spearman correlation of the two along each rollout, over successes and failures apart
-    (``dense_corr_success`` / ``dense_corr_failure``), and, in every group with at least two
+    (``dense_corr_success`` / ``dense_corr_failure``); the same for the per-chunk changes, i.e. of
+    ``A_prog_t + 1 = V_bar(o_{t+1}) - V_bar(o_t)`` with the change of the chunk reward, ``t >= 1``
+    (``dense_step_corr_*``: is each chunk's progress advantage the env's own verdict on that chunk?);
+    and, in every group with at least two
     scored failures, the rank correlation of the failures' final values with their final chunk
     rewards (``failure_ranking_corr``: does the field rank a group's failures as the shaping
     does? that ranking is all ``A_prog`` adds where GRPO has no signal). Episodes without values
@@ -642,9 +645,12 @@ def dense_reward_agreement(
         return {}
     metrics: dict[str, float] = {}
     for label, wanted in (("dense_corr_success", True), ("dense_corr_failure", False)):
-        along = [rank_correlation(v[1 : e.num_steps + 1], e.rewards) for e, v in scored if e.success == wanted]
-        if along:
+        chosen = [(e, v) for e, v in scored if e.success == wanted]
+        if chosen:
+            along = [rank_correlation(v[1 : e.num_steps + 1], e.rewards) for e, v in chosen]
+            steps = [rank_correlation(np.diff(v[1 : e.num_steps + 1]), np.diff(e.rewards)) for e, v in chosen]
             metrics[f"{prefix}/{label}"] = float(np.mean(along))
+            metrics[f"{prefix}/{label.replace('corr', 'step_corr')}"] = float(np.mean(steps))
     rankings = []
     for group in sorted({e.group for e, _ in scored}):
         failed = [(e, v) for e, v in scored if e.group == group and not e.success]
