@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
@@ -77,6 +78,13 @@ def kill_self_once(marker: str) -> str:
     return "second attempt"
 
 
+def write_pid_and_sleep(path: str) -> None:
+    Path(path).write_text(str(os.getpid()))
+    import time
+
+    time.sleep(600)
+
+
 def assigned_cpus() -> float:
     import ray
 
@@ -114,6 +122,43 @@ def test_local_killed_worker_without_retries_is_reported_not_dropped():
         with pytest.raises(BrokenProcessPool):
             killed.result(timeout=120)
         assert [future.result(timeout=120) for future in others] == [1, 2, 3]
+
+
+DRIVER = """
+import sys, time
+from pfrl_gym.zoo.executors import LocalExecutor, RunResources
+from test_executors import write_pid_and_sleep
+executor = LocalExecutor(jobs=1)
+executor.submit(write_pid_and_sleep, sys.argv[1], resources=RunResources())
+time.sleep(600)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGKILL])
+def test_runs_end_when_their_driver_is_stopped(tmp_path, stop):
+    pid_file = tmp_path / "run.pid"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])}
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER, str(pid_file)], env=env)
+    try:
+        for _ in range(1200):  # the run's process starts (spawn + imports) and writes its pid
+            if pid_file.is_file() and pid_file.read_text():
+                break
+            time.sleep(0.1)
+        run_pid = int(pid_file.read_text())
+        os.kill(driver.pid, stop)
+        driver.wait(timeout=30)
+        for _ in range(100):
+            try:
+                os.kill(run_pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            os.kill(run_pid, signal.SIGKILL)
+            pytest.fail(f"the run (pid {run_pid}) outlived its driver stopped by {stop.name}")
+    finally:
+        driver.kill()
 
 
 def test_bad_executor_arguments_name_the_fix():

@@ -148,7 +148,9 @@ class LocalExecutor(_ShutdownOnExit):
             if not future.set_running_or_notify_cancel():
                 continue
             for attempt in range(self.max_retries + 1):
-                with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=context) as process:
+                with concurrent.futures.ProcessPoolExecutor(
+                    max_workers=1, mp_context=context, initializer=_end_with_driver, initargs=(os.getpid(),)
+                ) as process:
                     try:
                         future.set_result(process.submit(fn, *args).result())
                     except BrokenProcessPool as error:  # the process died: start the run again
@@ -165,6 +167,25 @@ class LocalExecutor(_ShutdownOnExit):
         for worker in self._workers:
             worker.join()
         self._workers.clear()
+
+
+def _end_with_driver(driver_pid: int) -> None:
+    """Initializer of a run's process: end it when the driver process ends, however it ends.
+
+    On Linux the kernel sends the run ``SIGTERM`` once its parent dies (``PR_SET_PDEATHSIG``), so a
+    driver stopped by a signal or killed leaves no orphaned runs behind (its own exit handlers,
+    which would shut the pool down, do not run then). A driver already gone when this runs ends
+    the run at once. Elsewhere nothing changes.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM))
+    if os.getppid() != driver_pid:  # the driver died before the request was in place
+        os._exit(1)
 
 
 class RayExecutor(_ShutdownOnExit):
