@@ -404,3 +404,23 @@ def test_dense_reward_agreement():
     assert metrics["progress/failure_ranking_corr"] == pytest.approx(-1.0)
     assert dense_reward_agreement([_episode(np.ones(5), False)], [values[1]]) == {}  # a sparse (constant) reward
     assert "progress/dense_corr_failure" not in dense_reward_agreement(episodes, [values[0], None, None])
+
+
+def test_progress_only_in_uniform_groups(weak_bc):
+    def first_iteration(**kwargs):
+        model = quick_model(weak_bc, **kwargs)
+        model.warm_up_field(50, 64, model._encoder())
+        return model.collect_and_score()
+
+    episodes, stats, advantages, _ = first_iteration(progress_groups="uniform")
+    _, _, everywhere, _ = first_iteration()
+    group_advantage = grpo_advantages(stats.successes).reshape(-1)
+    mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
+    assert mixed.any() and not mixed.all(), "the first iteration should hold a mixed and a uniform group"
+    for j, episode in enumerate(episodes):
+        if mixed[episode.group]:  # GRPO has a signal here: A_GRPO alone
+            np.testing.assert_allclose(advantages[j], group_advantage[j], atol=1e-6)
+        else:
+            np.testing.assert_allclose(advantages[j], everywhere[j], atol=1e-5)
+    with pytest.raises(ValueError, match="progress_groups"):
+        quick_model(weak_bc, progress_groups="mixed")

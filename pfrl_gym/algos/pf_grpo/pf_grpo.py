@@ -32,6 +32,7 @@ from pfrl_gym.progress.metrics import rank_correlation
 __all__ = [
     "FAILURE_GOALS",
     "LOSS_AGGREGATIONS",
+    "PROGRESS_GROUPS",
     "PROGRESS_BASELINES",
     "PROGRESS_SCALINGS",
     "PFGRPO",
@@ -54,6 +55,9 @@ LOSS_AGGREGATIONS = ("chunk", "episode")
 #: terminal embedding of the successes in its own group (same start; the prototype where the group has
 #: none), or no goal at all (failures get ``A_prog = 0``: the progress term refines successes only)
 FAILURE_GOALS = ("prototype", "group", "none")
+#: the groups whose rollouts get ``A_prog``: all of them (the paper), or only those where ``A_GRPO``
+#: is 0 because every rollout succeeded or every one failed (the progress term fills GRPO's silence)
+PROGRESS_GROUPS = ("all", "uniform")
 
 
 def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -183,6 +187,8 @@ class PFGRPO(IterationLearner):
     :param progress_clip: bound of ``|A_prog|`` after baseline and scaling (``None``: none).
     :param failure_goal: what failed rollouts are scored toward, one of :data:`FAILURE_GOALS`
         (``"prototype"``: the paper).
+    :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
+        (``"all"``: the paper).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
@@ -230,6 +236,7 @@ class PFGRPO(IterationLearner):
         progress_scaling: str = "none",
         progress_clip: float | None = None,
         failure_goal: str = "prototype",
+        progress_groups: str = "all",
         loss_aggregation: str = "chunk",
         skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
@@ -271,7 +278,9 @@ class PFGRPO(IterationLearner):
         if failure_goal not in FAILURE_GOALS:
             raise ValueError(f"failure_goal must be one of {FAILURE_GOALS}, got {failure_goal!r}")
         shape_progress_advantages([], [], progress_baseline, progress_scaling, progress_clip)  # checks the options
-        self.failure_goal = failure_goal
+        if progress_groups not in PROGRESS_GROUPS:
+            raise ValueError(f"progress_groups must be one of {PROGRESS_GROUPS}, got {progress_groups!r}")
+        self.failure_goal, self.progress_groups = failure_goal, progress_groups
         self.target_kl, self.dual_clip = target_kl, dual_clip
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
@@ -422,6 +431,9 @@ class PFGRPO(IterationLearner):
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
                 metrics.update(dense_reward_agreement(episodes, values))
         group_advantage = grpo_advantages(stats.successes).reshape(-1)
+        if progress is not None and self.progress_groups == "uniform":
+            mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
+            progress = [np.zeros_like(p) if mixed[e.group] else p for p, e in zip(progress, episodes, strict=True)]
         advantages = []
         for j, episode in enumerate(episodes):
             advantage = np.zeros(episode.num_steps, dtype=np.float32)
