@@ -32,6 +32,7 @@ VARIANTS = {
     "failure-none": "as lr; failures get A_prog = 0 (the progress term refines successes only)",
     "lambda-0.25": "as lr; lambda_prog 0.25",
     "uniform-groups": "as lr; A_prog only in groups where A_GRPO is 0 (all succeeded or all failed)",
+    "horizon-5": "as lr; A_prog over 5 chunks, -1 + (V(t+5) - V(t)) / 5 (progress_horizon 5)",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}
 #: progress.csv columns summarised per run (mean over its iterations)

@@ -424,3 +424,5 @@ def test_progress_only_in_uniform_groups(weak_bc):
             np.testing.assert_allclose(advantages[j], everywhere[j], atol=1e-5)
     with pytest.raises(ValueError, match="progress_groups"):
         quick_model(weak_bc, progress_groups="mixed")
+    with pytest.raises(ValueError, match="progress_horizon"):
+        quick_model(weak_bc, progress_horizon=0)

@@ -9,7 +9,7 @@ import torch
 
 import pfrl_gym.progress as progress_package
 from pfrl_gym.data import Trajectory
-from pfrl_gym.progress import ProgressField, value_order_correlation
+from pfrl_gym.progress import ProgressField, advantages_from_values, value_order_correlation
 
 SMALL = dict(hidden_dim=128, seed=0)
 
@@ -256,3 +256,16 @@ def test_stride_scores_one_row_per_chunk(trained_field, point_reach_demos):
     stride_one = trained_field.advantage(decisions, "point-reach", True, stride=1)
     values = trained_field.trajectory_values([Trajectory(decisions, True, "point-reach")])[0]
     np.testing.assert_allclose(stride_one, -1.0 + values[1:] - values[:-1], atol=1e-6)
+
+
+def test_progress_horizon_is_the_per_chunk_n_step_advantage():
+    values = np.array([-6.0, -5.0, -5.0, -2.0, -1.0, 0.0])  # T = 5 chunks
+    np.testing.assert_allclose(advantages_from_values([values], [5], stride=1)[0], [0.0, -1.0, 2.0, 0.0, 0.0])
+    # k = 2: -1 + (V[t+2] - V[t]) / 2, and at the end the chunks that are left (at least 1)
+    expected = [-1 + 1 / 2, -1 + 3 / 2, -1 + 4 / 2, -1 + 2 / 2, -1 + 1 / 1]
+    np.testing.assert_allclose(advantages_from_values([values], [5], stride=1, horizon=2)[0], expected)
+    # step-level rows (stride 2): chunks are counted in strides
+    steps = np.array([-3.0, -2.5, -2.0, -1.5, -1.0])  # T = 4 rows = 2 chunks
+    np.testing.assert_allclose(advantages_from_values([steps], [4], stride=2, horizon=2)[0], [0.0, 0.0, 0.0, -0.5])
+    with pytest.raises(ValueError, match="horizon"):
+        advantages_from_values([values], [5], stride=1, horizon=0)

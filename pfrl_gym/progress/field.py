@@ -611,22 +611,33 @@ def _use_group_goals(
 
 
 def advantages_from_values(
-    values: Sequence[np.ndarray | None], num_steps: Sequence[int], stride: int
+    values: Sequence[np.ndarray | None], num_steps: Sequence[int], stride: int, horizon: int = 1
 ) -> list[np.ndarray]:
     """eq. progress_advantage from :meth:`ProgressField.trajectory_values` output, without another forward.
 
     ``A_t = -1 + V_bar[min(t + stride, T)] - V_bar[t]`` for ``t = 0 .. T-1``; a trajectory
     whose values are ``None`` (a failure without a task prototype) gets ``T`` zeros.
     Callers that need both the values (e.g. for VOC) and the advantages embed once.
+
+    :param horizon: chunks ``k`` the progress is measured over (1: eq. progress_advantage). With
+        ``k > 1``, ``A_t = -1 + (V_bar[t+] - V_bar[t]) / n`` where ``t+ = min(t + k * stride, T)``
+        and ``n = max(1, (t+ - t) / stride)`` chunks: the n-step progress advantage, per chunk. It
+        keeps the per-chunk scale (the step cost stays -1 a chunk) while the values' own error
+        enters divided by ``n``: the field's values are ordered well along a rollout but jitter
+        from chunk to chunk (``benchmarks/progress_signal.md``).
     """
+    if horizon < 1:
+        raise ValueError(f"horizon must be a positive number of chunks, got {horizon}")
     results = []
     for trajectory_values, steps in zip(values, num_steps, strict=True):
         if trajectory_values is None:
             results.append(np.zeros(steps, dtype=np.float32))
             continue
         t = np.arange(steps)
-        next_values = trajectory_values[np.minimum(t + stride, steps)]
-        results.append((-1.0 + next_values - trajectory_values[t]).astype(np.float32))
+        ahead = np.minimum(t + horizon * stride, steps)
+        chunks = np.maximum(1.0, (ahead - t) / stride) if horizon > 1 else 1.0
+        progress = (trajectory_values[ahead] - trajectory_values[t]) / chunks
+        results.append((-1.0 + progress).astype(np.float32))
     return results
 
 

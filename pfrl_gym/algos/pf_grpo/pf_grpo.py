@@ -187,6 +187,8 @@ class PFGRPO(IterationLearner):
     :param progress_clip: bound of ``|A_prog|`` after baseline and scaling (``None``: none).
     :param failure_goal: what failed rollouts are scored toward, one of :data:`FAILURE_GOALS`
         (``"prototype"``: the paper).
+    :param progress_horizon: chunks the progress advantage is measured over (1: eq. progress_advantage;
+        ``k > 1``: the per-chunk n-step form of :func:`~pfrl_gym.progress.advantages_from_values`).
     :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
         (``"all"``: the paper).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
@@ -237,6 +239,7 @@ class PFGRPO(IterationLearner):
         progress_clip: float | None = None,
         failure_goal: str = "prototype",
         progress_groups: str = "all",
+        progress_horizon: int = 1,
         loss_aggregation: str = "chunk",
         skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
@@ -280,7 +283,10 @@ class PFGRPO(IterationLearner):
         shape_progress_advantages([], [], progress_baseline, progress_scaling, progress_clip)  # checks the options
         if progress_groups not in PROGRESS_GROUPS:
             raise ValueError(f"progress_groups must be one of {PROGRESS_GROUPS}, got {progress_groups!r}")
+        if progress_horizon < 1:
+            raise ValueError(f"progress_horizon must be a positive number of chunks, got {progress_horizon!r}")
         self.failure_goal, self.progress_groups = failure_goal, progress_groups
+        self.progress_horizon = int(progress_horizon)
         self.target_kl, self.dual_clip = target_kl, dual_clip
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
@@ -417,7 +423,8 @@ class PFGRPO(IterationLearner):
                 groups = [e.group for e in episodes] if self.failure_goal == "group" else None
                 values = self.progress_field.trajectory_values(scored, score_encoder, groups)
                 if self.lambda_prog:
-                    raw = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
+                    steps = [e.num_steps for e in episodes]
+                    raw = advantages_from_values(values, steps, stride=1, horizon=self.progress_horizon)
                     if self.failure_goal == "none":
                         raw = [a if e.success else np.zeros_like(a) for a, e in zip(raw, episodes, strict=True)]
                     metrics.update(_statistics("progress/raw_advantage", raw))
