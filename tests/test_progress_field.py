@@ -269,3 +269,18 @@ def test_progress_horizon_is_the_per_chunk_n_step_advantage():
     np.testing.assert_allclose(advantages_from_values([steps], [4], stride=2, horizon=2)[0], [0.0, 0.0, 0.0, -0.5])
     with pytest.raises(ValueError, match="horizon"):
         advantages_from_values([values], [5], stride=1, horizon=0)
+
+
+def test_a_prototype_starts_at_its_first_successes_then_follows_their_ema():
+    from pfrl_gym.progress.prototypes import GoalPrototypes
+
+    prototypes = GoalPrototypes(embed_dim=2, momentum=0.9)
+    embeddings = torch.tensor([[1.0, 0.0], [3.0, 2.0], [9.0, 9.0]])
+    task, success = torch.tensor([0, 0, 0]), torch.tensor([True, True, False])
+    assert prototypes.get(0) is None
+    assert prototypes.update(embeddings, task, torch.zeros(3, dtype=torch.bool)) == 0  # failures only: nothing
+    assert prototypes.get(0) is None
+    prototypes.update(embeddings, task, success)
+    torch.testing.assert_close(prototypes.get(0), torch.tensor([2.0, 1.0]))  # the first successes' mean
+    prototypes.update(torch.tensor([[12.0, 11.0]]), torch.tensor([0]), torch.tensor([True]))
+    torch.testing.assert_close(prototypes.get(0), 0.9 * torch.tensor([2.0, 1.0]) + 0.1 * torch.tensor([12.0, 11.0]))

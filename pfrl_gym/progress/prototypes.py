@@ -8,16 +8,19 @@ __all__ = ["GoalPrototypes"]
 
 
 class GoalPrototypes:
-    """One embedding per task index, randomly initialised, moved towards successful terminals.
+    """One embedding per task index, started at its first successful terminals, then their EMA.
 
     ``p_k <- m * p_k + (1 - m) * mean(z_g of successful terminals of task k in the batch)``,
-    applied only when the batch holds such terminals. A prototype is *ready* once it has
-    had at least one update; before that it is still its random initialisation and
-    :meth:`get` returns ``None``.
+    applied only when the batch holds such terminals. The first such batch sets ``p_k`` to its
+    mean: the paper's rule for a task first met online (its held-out experiment initialises the
+    prototype from the first successful rollouts). The paper's random initialisation would only
+    differ in keeping ``m^n`` of a random vector in ``p_k`` after ``n`` updates (36% after the 20
+    updates of one PF-GRPO iteration); before its first update a prototype is not *ready* and
+    :meth:`get` returns ``None``, so it is never read.
 
     :param embed_dim: embedding size.
     :param momentum: EMA momentum ``m``.
-    :param seed: seed of the random initialisation.
+    :param seed: kept for checkpoints and callers of earlier versions (no random draw is made).
     """
 
     def __init__(
@@ -32,22 +35,16 @@ class GoalPrototypes:
         self.vectors: dict[int, torch.Tensor] = {}
         self.updates: dict[int, int] = {}
 
-    def _ensure(self, task: int) -> torch.Tensor:
-        if task not in self.vectors:
-            init = torch.randn(self.embed_dim, generator=self._generator)
-            self.vectors[task] = init.to(self.device)
-            self.updates[task] = 0
-        return self.vectors[task]
-
     @torch.no_grad()
     def update(self, embeddings: torch.Tensor, task: torch.Tensor, success: torch.Tensor) -> int:
         """EMA step from a batch of terminal embeddings; returns how many prototypes moved."""
         moved = 0
         for k in torch.unique(task[success]).tolist():
             batch_mean = embeddings[success & (task == k)].mean(dim=0)
-            current = self._ensure(int(k))
-            self.vectors[int(k)] = self.momentum * current + (1.0 - self.momentum) * batch_mean
-            self.updates[int(k)] += 1
+            if self.ready(int(k)):
+                batch_mean = self.momentum * self.vectors[int(k)] + (1.0 - self.momentum) * batch_mean
+            self.vectors[int(k)] = batch_mean
+            self.updates[int(k)] = self.updates.get(int(k), 0) + 1
             moved += 1
         return moved
 
