@@ -15,7 +15,9 @@ the run never used) and scores every rollout with the run's own field:
   chunk (changes);
 - the field's calibration on the rollouts' own terminals, ``|V_bar(o_t, o_T) + (T - t)|``;
 - the same after ``--extra-updates`` more field updates on the buffer with these rollouts added
-  (does a better-trained field give a cleaner per-chunk signal?).
+  (does a better-trained field give a cleaner per-chunk signal?), and with ``--refit N`` for new
+  fields trained N updates on the run's buffer, on the policy's features or on standardised raw
+  observations (is the signal limited by what the field reads?).
 
 Writes ``benchmarks/progress_signal.md``.
 """
@@ -36,7 +38,7 @@ from _report import BENCHMARK_DIR, write_report  # noqa: E402
 
 from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, grpo_advantages  # noqa: E402
 from pfrl_gym.data import Trajectory  # noqa: E402
-from pfrl_gym.progress import advantages_from_values  # noqa: E402
+from pfrl_gym.progress import ProgressField, advantages_from_values  # noqa: E402
 
 #: reset-seed iterations far past any run's (a run of 320k env steps has about 40)
 FRESH_ITERATION = 10_000
@@ -50,21 +52,47 @@ def final_model(variant: str, task_dir: Path) -> Path:
     return models[-1]
 
 
-def own_terminal_error(field, episodes) -> float:
+def own_terminal_error(field, episodes, encoder=None) -> float:
     """Mean ``|V_bar(o_t, o_T) + (T - t)|`` over the rollouts (chunks to their own terminal)."""
     errors = []
     with torch.no_grad():
         for episode in episodes:
-            z = field.target_head.embed(torch.as_tensor(episode.features, device=field.device))
+            rows = episode.features if encoder is None else episode.observations
+            z = field.target_head.embed(field._features(rows, encoder))
             values = -torch.linalg.norm(z - z[-1], dim=-1).cpu().numpy()
             errors.append(np.abs(values + np.arange(len(values))[::-1]).mean())
     return float(np.mean(errors))
 
 
-def signal_row(label: str, field, episodes, stats, failure_goal: str) -> str:
-    scored = [Trajectory(e.features, e.success, e.task) for e in episodes]
+class Standardised:
+    """Raw flat observations standardised by the mean and std of the field's buffer (an encoder)."""
+
+    def __init__(self, observations: np.ndarray):
+        self.mean = torch.as_tensor(observations.mean(axis=0))
+        self.std = torch.as_tensor(observations.std(axis=0) + 1e-3)
+
+    def __call__(self, observations) -> torch.Tensor:
+        return (torch.as_tensor(observations, dtype=torch.float32) - self.mean) / self.std
+
+
+def refit(model, encoder, feature_dim: int, updates: int):
+    """A new field of the run's configuration trained ``updates`` steps on the run's buffer."""
+    source = model.progress_field
+    config = dict(source.config.__dict__)
+    config.update(feature_dim=feature_dim, seed=config["seed"] + 1)
+    field = ProgressField(**config)
+    for observations, success, task in source.buffer.trajectories():
+        field.add(Trajectory(observations, success, task))
+    for _ in range(updates):
+        field.update(model.pf_batch_size, encoder)
+    return field
+
+
+def signal_row(label: str, field, episodes, stats, failure_goal: str, encoder=None) -> str:
+    """One table row; ``encoder`` given: the field reads the rollouts' observations through it, not their features."""
+    scored = [Trajectory(e.features if encoder is None else e.observations, e.success, e.task) for e in episodes]
     groups = [e.group for e in episodes] if failure_goal == "group" else None
-    values = field.trajectory_values(scored, None, groups)
+    values = field.trajectory_values(scored, encoder, groups)
     progress = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
     agreement = dense_reward_agreement(episodes, values)
     grpo = np.repeat(grpo_advantages(stats.successes).reshape(-1), [e.num_steps for e in episodes])
@@ -81,7 +109,7 @@ def signal_row(label: str, field, episodes, stats, failure_goal: str) -> str:
         f"| {label} | {failure_goal} | {spread(succeeded)} | {spread(failed)} | {grpo.std():.2f} | "
         f"{cell('progress/dense_corr_success')} | {cell('progress/dense_step_corr_success')} | "
         f"{cell('progress/dense_corr_failure')} | {cell('progress/dense_step_corr_failure')} | "
-        f"{cell('progress/failure_ranking_corr')} | {own_terminal_error(field, episodes):.1f} |"
+        f"{cell('progress/failure_ranking_corr')} | {own_terminal_error(field, episodes, encoder):.1f} |"
     )
 
 
@@ -90,6 +118,7 @@ def main() -> None:
     parser.add_argument("--variant", default="prototype-diag")
     parser.add_argument("--iterations", type=int, default=2)
     parser.add_argument("--extra-updates", type=int, nargs="*", default=[0, 100, 300])
+    parser.add_argument("--refit", type=int, default=0, help="also train new fields this many updates (0: none)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     runs = BENCHMARK_DIR / "online-guards" / args.variant / "runs"
@@ -124,9 +153,20 @@ def main() -> None:
             label = f"run's field + {extra} updates ({time.perf_counter() - start:.0f} s)" if extra else "run's field"
             for failure_goal in ("prototype", "group"):
                 lines.append(signal_row(label, field, episodes, stats, failure_goal))
+        if args.refit:
+            observations = np.concatenate([obs for obs, _, _ in model.progress_field.buffer.trajectories()])
+            for name, encoder, dim in (
+                ("policy features", model._encoder(), model.progress_field.feature_dim),
+                ("standardised raw observations", Standardised(observations), observations.shape[1]),
+            ):
+                start = time.perf_counter()
+                field = refit(model, encoder, dim, args.refit)
+                label = f"new field on {name}, {args.refit} updates ({time.perf_counter() - start:.0f} s)"
+                scoring_encoder = None if name == "policy features" else encoder
+                lines.append(signal_row(label, field, episodes, stats, "prototype", scoring_encoder))
     command = (
         f"python benchmarks/bench_progress_signal.py --variant {args.variant} --iterations {args.iterations} "
-        f"--extra-updates {' '.join(map(str, args.extra_updates))}"
+        f"--extra-updates {' '.join(map(str, args.extra_updates))}" + (f" --refit {args.refit}" if args.refit else "")
     )
     body = f"""
 `{command}`
@@ -139,7 +179,9 @@ of chunk `t` (levels), and of their chunk-to-chunk changes (what each chunk's `A
 what the env's own shaping says of that chunk); "failure ranking" ranks each group's failures by
 their final value and final reward. Own-terminal error: `|V_bar(o_t, o_T) + (T - t)|`, the step
 calibration of eq. pf_step on the rollouts' own terminals. "+ N updates": the field trained N more
-steps on its buffer with these rollouts added.
+steps on its buffer with these rollouts added. "new field on ...": a field of the run's configuration
+(another seed) trained from scratch on the run's whole buffer (demos and every rollout of the run),
+reading the final policy's features or the raw observations standardised by the buffer's mean and std.
 
 {chr(10).join(lines)}
 """

@@ -14,7 +14,7 @@ from stable_baselines3.common.logger import Logger
 
 from pfrl_gym.algos.groups import GroupEpisode, make_group_vec_env
 from pfrl_gym.algos.pf_awr import PFAWR
-from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, grpo_advantages
+from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, graded_rewards, grpo_advantages
 from pfrl_gym.data import Trajectory
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 from pfrl_gym.wrappers.instruction import InstructionWrapper
@@ -426,3 +426,31 @@ def test_progress_only_in_uniform_groups(weak_bc):
         quick_model(weak_bc, progress_groups="mixed")
     with pytest.raises(ValueError, match="progress_horizon"):
         quick_model(weak_bc, progress_horizon=0)
+
+
+def test_graded_rewards_credit_failures_by_their_closest_approach():
+    successes = np.array([[True, False, False, False]])
+    values = [
+        np.array([-4.0, -2.0, 0.0]),  # the success: 1 whatever its values
+        np.array([-8.0, -2.0, -6.0]),  # got 6 of 8 closer at best -> 0.5 * 0.75
+        np.array([-8.0, -9.0, -10.0]),  # never closer -> 0
+        None,  # no goal yet -> 0
+    ]
+    np.testing.assert_allclose(graded_rewards(successes, values, 0.5), [[1.0, 0.375, 0.0, 0.0]])
+    np.testing.assert_array_equal(graded_rewards(successes, values, 0.0), successes.astype(float))
+    with pytest.raises(ValueError, match="failure_credit"):
+        graded_rewards(successes, values, 1.0)
+
+
+def test_failure_credit_gives_all_fail_groups_a_signal(weak_bc):
+    model = quick_model(weak_bc, lambda_prog=0.0, failure_credit=0.5)
+    assert model.trains_field  # the field is read, so it trains
+    model.warm_up_field(50, 64, model._encoder())
+    episodes, stats, advantages, metrics = model.collect_and_score()
+    assert 0.0 <= metrics["rollout/failure_credit_mean"] < 0.5
+    all_failed = ~stats.successes.any(axis=1)
+    assert all(np.ptp(advantage) == 0 for advantage in advantages)  # lambda_prog = 0: one value per rollout
+    assert all_failed.any(), "the weak BC start should fail a whole group in the first iteration"
+    g = int(np.flatnonzero(all_failed)[0])
+    group = [advantages[j][0] for j, e in enumerate(episodes) if e.group == g]
+    assert np.ptp(group) > 0  # binary GRPO gives this group zeros

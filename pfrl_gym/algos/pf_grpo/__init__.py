@@ -9,6 +9,7 @@ from pfrl_gym.algos.pf_grpo.pf_grpo import (
     PROGRESS_SCALINGS,
     clipped_surrogate,
     dense_reward_agreement,
+    graded_rewards,
     grpo_advantages,
     shape_progress_advantages,
 )
@@ -22,6 +23,7 @@ __all__ = [
     "PFGRPO",
     "clipped_surrogate",
     "dense_reward_agreement",
+    "graded_rewards",
     "grpo_advantages",
     "shape_progress_advantages",
 ]

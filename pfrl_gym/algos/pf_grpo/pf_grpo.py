@@ -38,6 +38,7 @@ __all__ = [
     "PFGRPO",
     "clipped_surrogate",
     "dense_reward_agreement",
+    "graded_rewards",
     "grpo_advantages",
     "shape_progress_advantages",
 ]
@@ -58,6 +59,37 @@ FAILURE_GOALS = ("prototype", "group", "none")
 #: the groups whose rollouts get ``A_prog``: all of them (the paper), or only those where ``A_GRPO``
 #: is 0 because every rollout succeeded or every one failed (the progress term fills GRPO's silence)
 PROGRESS_GROUPS = ("all", "uniform")
+
+
+def graded_rewards(successes: np.ndarray, values: Sequence[np.ndarray | None], failure_credit: float) -> np.ndarray:
+    """Trajectory rewards for eq. grpo with partial credit for failures, from the field's values.
+
+    ``R_i = 1`` for a success and ``failure_credit * c_i`` for a failure, where
+    ``c_i = clip((max_t V_bar_t - V_bar_0) / -V_bar_0, 0, 1)`` is the share of the start's distance
+    to the goal (the task prototype) that the rollout had covered at its closest approach. With
+    ``failure_credit < 1`` no failure outranks a success; a group whose rollouts all failed then
+    still has a GRPO signal, ranking its failures by how near they came. A failure without values
+    (no prototype yet) gets 0.
+
+    :param successes: ``(n_groups, group_size)`` binary rewards.
+    :param values: ``V_bar`` along each rollout (:meth:`~pfrl_gym.progress.ProgressField.trajectory_values`),
+        group-major like ``successes.ravel()``.
+    """
+    if not 0.0 <= failure_credit < 1.0:
+        raise ValueError(
+            f"failure_credit must be in [0, 1) so that no failure outranks a success, got {failure_credit}"
+        )
+    rewards = np.asarray(successes, dtype=np.float64).copy()
+    flat = rewards.reshape(-1)
+    if len(values) != flat.size:
+        raise ValueError(f"{flat.size} rollouts but {len(values)} value sequences")
+    for j, trajectory_values in enumerate(values):
+        if flat[j] or trajectory_values is None or len(trajectory_values) < 2:
+            continue
+        start = float(trajectory_values[0])
+        covered = (float(np.max(trajectory_values)) - start) / max(-start, 1e-6)
+        flat[j] = failure_credit * float(np.clip(covered, 0.0, 1.0))
+    return rewards
 
 
 def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -187,6 +219,10 @@ class PFGRPO(IterationLearner):
     :param progress_clip: bound of ``|A_prog|`` after baseline and scaling (``None``: none).
     :param failure_goal: what failed rollouts are scored toward, one of :data:`FAILURE_GOALS`
         (``"prototype"``: the paper).
+    :param failure_credit: ``kappa`` in ``[0, 1)``: a failed rollout's trajectory reward becomes
+        ``kappa`` times the share of the way to the goal it covered (:func:`graded_rewards`), so
+        all-fail groups get a GRPO signal; 0 (the paper): binary success. Needs the field trained
+        (``lambda_prog != 0`` or ``train_field=True``).
     :param progress_horizon: chunks the progress advantage is measured over (1: eq. progress_advantage;
         ``k > 1``: the per-chunk n-step form of :func:`~pfrl_gym.progress.advantages_from_values`).
     :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
@@ -240,6 +276,7 @@ class PFGRPO(IterationLearner):
         failure_goal: str = "prototype",
         progress_groups: str = "all",
         progress_horizon: int = 1,
+        failure_credit: float = 0.0,
         loss_aggregation: str = "chunk",
         skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
@@ -287,6 +324,8 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"progress_horizon must be a positive number of chunks, got {progress_horizon!r}")
         self.failure_goal, self.progress_groups = failure_goal, progress_groups
         self.progress_horizon = int(progress_horizon)
+        graded_rewards(np.zeros((0, 1), dtype=bool), [], failure_credit)  # checks the range
+        self.failure_credit = float(failure_credit)
         self.target_kl, self.dual_clip = target_kl, dual_clip
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
@@ -399,8 +438,14 @@ class PFGRPO(IterationLearner):
 
     @property
     def trains_field(self) -> bool:
-        """Whether iterations add rollouts to the field and update it (``train_field``, else ``lambda_prog != 0``)."""
-        return self.lambda_prog != 0 if self.train_field is None else bool(self.train_field)
+        """Whether iterations add rollouts to the field and update it.
+
+        ``train_field`` when given, else whether anything reads the field: ``lambda_prog != 0`` or
+        ``failure_credit > 0``.
+        """
+        if self.train_field is not None:
+            return bool(self.train_field)
+        return self.lambda_prog != 0 or self.failure_credit > 0
 
     def collect_and_score(self) -> tuple[list[GroupEpisode], RolloutStats, list[np.ndarray], dict[str, float]]:
         """One iteration's rollouts, field updates and per-step advantages ``A`` (eq. sim_advantage).
@@ -412,6 +457,7 @@ class PFGRPO(IterationLearner):
         with _timed(metrics, "rollout"):
             episodes, stats = self.group_env.collect_episodes(self._act, self.iteration)
         progress: list[np.ndarray] | None = None
+        values: list[np.ndarray | None] | None = None
         if self.trains_field:
             with _timed(metrics, "field_update"):
                 metrics.update(self._update_field(episodes))
@@ -437,7 +483,13 @@ class PFGRPO(IterationLearner):
                     metrics.update(self._progress_metrics(episodes, progress))
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
                 metrics.update(dense_reward_agreement(episodes, values))
-        group_advantage = grpo_advantages(stats.successes).reshape(-1)
+        rewards = stats.successes
+        if self.failure_credit > 0 and values is not None:
+            rewards = graded_rewards(stats.successes, values, self.failure_credit)
+            failed = ~stats.successes
+            metrics["rollout/failure_credit_mean"] = float(rewards[failed].mean()) if failed.any() else 0.0
+            metrics["rollout/groups_with_signal"] = float((rewards.std(axis=1) > 0).mean())
+        group_advantage = grpo_advantages(rewards).reshape(-1)
         if progress is not None and self.progress_groups == "uniform":
             mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
             progress = [np.zeros_like(p) if mixed[e.group] else p for p, e in zip(progress, episodes, strict=True)]
