@@ -33,6 +33,7 @@ VARIANTS = {
     "lambda-0.25": "as lr; lambda_prog 0.25",
     "uniform-groups": "as lr; A_prog only in groups where A_GRPO is 0 (all succeeded or all failed)",
     "horizon-5": "as lr; A_prog over 5 chunks, -1 + (V(t+5) - V(t)) / 5 (progress_horizon 5)",
+    "credit-0.5": "basketball + peg-insert-side, GRPO vs graded trajectory rewards (failure_credit 0.5, lambda_prog 0)",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}
 #: progress.csv columns summarised per run (mean over its iterations)
@@ -49,6 +50,7 @@ ITERATION_KEYS = {
     "progress/dense_corr_failure": "V~dense, failures",
     "progress/dense_step_corr_failure": "ΔV~Δdense, failures",
     "progress/failure_ranking_corr": "failure ranking",
+    "rollout/groups_with_signal": "groups with signal",
 }
 
 
