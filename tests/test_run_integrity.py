@@ -193,3 +193,19 @@ def test_loading_random_bytes_as_a_field_names_the_file_and_gives_no_unsafe_advi
     with pytest.raises(ValueError, match="progress_field.pth is not a readable progress-field") as raised:
         ProgressField.load(path)
     assert "weights_only=False" not in str(raised.value)
+
+
+def test_a_write_killed_midway_leaves_the_previous_file_whole(tmp_path):
+    from pfrl_gym.zoo.files import replace_atomically
+
+    path = tmp_path / "evaluations.npz"
+    replace_atomically(lambda tmp: np.savez(tmp, timesteps=np.arange(3)), path)
+
+    def interrupted(tmp: Path) -> None:
+        tmp.write_bytes(b"PK\x03\x04 half an archive")
+        raise KeyboardInterrupt  # the run is stopped while it writes
+
+    with pytest.raises(KeyboardInterrupt):
+        replace_atomically(interrupted, path)
+    with np.load(path) as data:  # still the complete earlier history
+        np.testing.assert_array_equal(data["timesteps"], np.arange(3))

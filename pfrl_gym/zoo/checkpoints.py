@@ -22,7 +22,6 @@ continue the killed run's without a gap or a duplicate.
 from __future__ import annotations
 
 import json
-import os
 import random
 import sys
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ from stable_baselines3.common.logger import (
 from torch.utils.tensorboard import SummaryWriter
 
 from pfrl_gym.zoo.evaluation import EVALUATIONS_FILE, load_evaluations
+from pfrl_gym.zoo.files import replace_atomically
 
 __all__ = [
     "DEFAULT_KEEP_CHECKPOINTS",
@@ -57,20 +57,6 @@ PROGRESS_FILE = "progress.csv"
 _PREFIX = "rl_model"
 #: complete checkpoints a run keeps by default (``--keep-checkpoints``); the final and best models are apart
 DEFAULT_KEEP_CHECKPOINTS = 3
-
-
-def _replace_atomically(write, path: Path) -> None:
-    """``write(tmp_path)``, fsync it, then rename onto ``path`` (and fsync the folder)."""
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    write(tmp)
-    with tmp.open("rb+") as file:
-        os.fsync(file.fileno())
-    os.replace(tmp, path)
-    directory = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(directory)
-    finally:
-        os.close(directory)
 
 
 @dataclass(frozen=True)
@@ -169,10 +155,10 @@ class CheckpointCallback(BaseCallback):
         :meth:`complete_pending`, once the step's log row is written."""
         self.complete_pending()
         checkpoint = Checkpoint(self.run_dir, self.num_timesteps, {})
-        _replace_atomically(self.model.save, checkpoint.model_path)
-        _replace_atomically(_save_rng, checkpoint.rng_path)
+        replace_atomically(self.model.save, checkpoint.model_path)
+        replace_atomically(_save_rng, checkpoint.rng_path)
         if getattr(self.model, "replay_buffer", None) is not None:
-            _replace_atomically(self.model.save_replay_buffer, checkpoint.replay_buffer_path)
+            replace_atomically(self.model.save_replay_buffer, checkpoint.replay_buffer_path)
         self._pending = checkpoint.num_timesteps
         if self.verbose:
             print(f"checkpoint: {checkpoint.model_path}", flush=True)
@@ -187,7 +173,7 @@ class CheckpointCallback(BaseCallback):
         )
         self._pending = None
         state = {"num_timesteps": checkpoint.num_timesteps, "log_lines": checkpoint.log_lines}
-        _replace_atomically(lambda tmp: tmp.write_text(json.dumps(state, indent=1)), checkpoint.state_path)
+        replace_atomically(lambda tmp: tmp.write_text(json.dumps(state, indent=1)), checkpoint.state_path)
         self._prune_replay_buffers()
         if self.keep is not None:
             prune_checkpoints(self.run_dir, self.keep)

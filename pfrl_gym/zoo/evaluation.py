@@ -20,6 +20,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from pfrl_gym.progress.metrics import task_success_rates
 from pfrl_gym.wrappers.success import read_success
+from pfrl_gym.zoo.files import replace_atomically
 
 __all__ = [
     "EVALUATE_AT_END_ONLY",
@@ -221,9 +222,10 @@ class SuccessEvalCallback(BaseCallback):
         arrays = {key: np.asarray(v) for key, v in self._history.items()}
         if result.tasks is not None:  # the same seeds every time, so one row of task names serves all
             arrays["tasks"] = result.tasks
-        np.savez(self.run_dir / EVALUATIONS_FILE, **arrays)
+        # atomic: a run killed while it evaluates keeps its earlier history and best model intact
+        replace_atomically(lambda tmp: np.savez(tmp, **arrays), self.run_dir / EVALUATIONS_FILE)
         if (result.success_rate, float(result.returns.mean())) > best_before:
-            self.model.save(self.run_dir / "best_model.zip")
+            replace_atomically(self.model.save, self.run_dir / "best_model.zip")
         self.logger.record("eval/success_rate", result.success_rate)
         self.logger.record("eval/mean_reward", float(result.returns.mean()))
         self.logger.record("eval/mean_ep_length", float(result.lengths.mean()))
