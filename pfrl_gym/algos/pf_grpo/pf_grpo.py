@@ -701,11 +701,11 @@ def dense_reward_agreement(
     (``dense_corr_success`` / ``dense_corr_failure``); the same for the per-chunk changes, i.e. of
     ``A_prog_t + 1 = V_bar(o_{t+1}) - V_bar(o_t)`` with the change of the chunk reward, ``t >= 1``
     (``dense_step_corr_*``: is each chunk's progress advantage the env's own verdict on that chunk?);
-    and, in every group with at least two
-    scored failures, the rank correlation of the failures' final values with their final chunk
-    rewards (``failure_ranking_corr``: does the field rank a group's failures as the shaping
-    does? that ranking is all ``A_prog`` adds where GRPO has no signal). Episodes without values
-    (no goal yet) are skipped; empty when every reward sequence is constant (a sparse reward).
+    and, in every group with at least two scored failures, the rank correlation of the failures'
+    final values with their final chunk rewards (``failure_ranking_corr``: does the field rank a
+    group's failures as the shaping does? that ranking is all ``A_prog`` adds where GRPO has no
+    signal). Episodes without values (no goal yet) are skipped; empty when every reward sequence
+    is constant (a sparse reward). ``benchmarks/progress_signal.md`` reads these on Meta-World.
     """
     scored = [
         (e, v)
