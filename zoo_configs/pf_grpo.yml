@@ -9,7 +9,10 @@
 #   env_kwargs   gym.make kwargs of the rollout and evaluation envs
 #   n_demos, demo_noise  demos to collect into the field when starting without --pretrained
 # Values and the measurements behind them: benchmarks/zoo_configs.md; the online step size (learning_rate,
-# dual_clip): benchmarks/online_guards.md.
+# dual_clip): benchmarks/online_guards.md. The advantage stays the paper's raw A_prog (lambda_prog 1, failures
+# toward the task prototype): none of the measured alternatives (failure_goal, progress_groups,
+# progress_horizon, lambda_prog 0.25, failure_credit) beat GRPO or each other beyond a run's noise
+# (benchmarks/online-guards/notes.md, second pilot).
 
 default: &default
   n_timesteps: !!float 1e5
