@@ -143,9 +143,15 @@ class RolloutStats:
         return int(self.episode_lengths.sum())
 
     @property
+    def mixed_groups(self) -> np.ndarray:
+        """``(n_groups,)`` bool: the groups holding both a success and a failure (``A_GRPO != 0``)."""
+        successes = np.asarray(self.successes, dtype=bool)
+        return successes.any(axis=1) & ~successes.all(axis=1)
+
+    @property
     def uniform_groups(self) -> float:
         """Fraction of groups whose outcomes are all equal: A_GRPO is 0 for them (eq. grpo)."""
-        return float((self.successes.all(axis=1) | ~self.successes.any(axis=1)).mean())
+        return float((~self.mixed_groups).mean())
 
     @property
     def all_fail_groups(self) -> float:

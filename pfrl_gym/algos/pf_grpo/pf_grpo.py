@@ -491,7 +491,7 @@ class PFGRPO(IterationLearner):
             metrics["rollout/groups_with_signal"] = float((rewards.std(axis=1) > 0).mean())
         group_advantage = grpo_advantages(rewards).reshape(-1)
         if progress is not None and self.progress_groups == "uniform":
-            mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
+            mixed = stats.mixed_groups
             progress = [np.zeros_like(p) if mixed[e.group] else p for p, e in zip(progress, episodes, strict=True)]
         advantages = []
         for j, episode in enumerate(episodes):
@@ -536,9 +536,7 @@ class PFGRPO(IterationLearner):
         lengths = np.array([e.num_steps for e in episodes], dtype=np.float64)
         keep = np.ones(len(episodes), dtype=bool)
         if self.skip_uniform_groups and stats is not None:
-            successes = np.asarray(stats.successes, dtype=bool)
-            mixed = successes.any(axis=1) & ~successes.all(axis=1)
-            keep = mixed[[e.group for e in episodes]]
+            keep = stats.mixed_groups[[e.group for e in episodes]]
         per_chunk = np.ones(len(episodes)) if self.loss_aggregation == "chunk" else 1.0 / np.maximum(lengths, 1)
         per_chunk = per_chunk * keep
         weights = np.repeat(per_chunk, lengths.astype(np.int64))
