@@ -117,7 +117,7 @@ class ProgressField:
         stored rows are the features themselves, ``feature_dim`` values each (checked at ``add``).
     :param action_dim: store actions of this size with every step (0: none), for imitation from the buffer.
     :param device: torch device of the head.
-    :param seed: seeds the head initialisation, the prototypes and tuple sampling.
+    :param seed: seeds the head initialisation and tuple sampling.
     """
 
     def __init__(
@@ -176,7 +176,7 @@ class ProgressField:
         self.target_head = copy.deepcopy(self.head).requires_grad_(False)
         # fused: one kernel per step for all parameters (torch picks per-tensor loops on CPU otherwise)
         self.optimizer = torch.optim.AdamW(self.head.parameters(), lr=lr, weight_decay=weight_decay, fused=True)
-        self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, seed=seed, device=self.device)
+        self.prototypes = GoalPrototypes(self.head_embed_dim, prototype_momentum, device=self.device)
         self.buffer: TrajectoryBuffer | None = None
         if observation_dim is not None:
             self.buffer = TrajectoryBuffer(observation_dim, capacity, chunk_size, action_dim)

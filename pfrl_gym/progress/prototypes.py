@@ -20,18 +20,14 @@ class GoalPrototypes:
 
     :param embed_dim: embedding size.
     :param momentum: EMA momentum ``m``.
-    :param seed: kept for checkpoints and callers of earlier versions (no random draw is made).
     """
 
-    def __init__(
-        self, embed_dim: int, momentum: float = 0.95, seed: int = 0, device: torch.device | str = "cpu"
-    ):
+    def __init__(self, embed_dim: int, momentum: float = 0.95, device: torch.device | str = "cpu"):
         if not 0.0 <= momentum < 1.0:
             raise ValueError(f"prototype momentum must be in [0, 1), got {momentum}")
         self.embed_dim = int(embed_dim)
         self.momentum = float(momentum)
         self.device = torch.device(device)
-        self._generator = torch.Generator().manual_seed(seed)
         self.vectors: dict[int, torch.Tensor] = {}
         self.updates: dict[int, int] = {}
 
@@ -68,13 +64,12 @@ class GoalPrototypes:
             "tasks": tasks,
             "vectors": torch.stack([self.vectors[k].cpu() for k in tasks]) if tasks else torch.zeros(0),
             "updates": [self.updates[k] for k in tasks],
-            "generator": self._generator.get_state(),
         }
 
     def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict`'s output (the random generator older checkpoints hold is not needed)."""
         self.embed_dim, self.momentum = int(state["embed_dim"]), float(state["momentum"])
         self.vectors = {
             int(k): v.to(self.device) for k, v in zip(state["tasks"], state["vectors"], strict=True)
         }
         self.updates = {int(k): int(n) for k, n in zip(state["tasks"], state["updates"], strict=True)}
-        self._generator.set_state(state["generator"])
