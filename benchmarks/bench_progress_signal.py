@@ -55,12 +55,10 @@ def final_model(variant: str, task_dir: Path) -> Path:
 def own_terminal_error(field, episodes, encoder=None) -> float:
     """Mean ``|V_bar(o_t, o_T) + (T - t)|`` over the rollouts (chunks to their own terminal)."""
     errors = []
-    with torch.no_grad():
-        for episode in episodes:
-            rows = episode.features if encoder is None else episode.observations
-            z = field.target_head.embed(field._features(rows, encoder))
-            values = -torch.linalg.norm(z - z[-1], dim=-1).cpu().numpy()
-            errors.append(np.abs(values + np.arange(len(values))[::-1]).mean())
+    for episode in episodes:
+        rows = episode.features if encoder is None else episode.observations
+        values = field.value(rows, rows[-1], encoder, target=True)
+        errors.append(np.abs(values + np.arange(len(values))[::-1]).mean())
     return float(np.mean(errors))
 
 
