@@ -46,6 +46,7 @@ RECORDS = BENCHMARK_DIR / "imitation" / "records"
 NOTES = BENCHMARK_DIR / "imitation" / "notes.md"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
+HOLD_STEPS = 100
 ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_success", "pf_awr_beta05", "bc_transformer", "reference")
 ARM_LABELS = {
     "bc": "BC",
@@ -77,16 +78,28 @@ class Dataset:
     demos: int
     noise: float
     eval_episodes: int | None  # None: each Meta-World variation once
+    steps_after_success: int = 0  # expert steps recorded past each demo's first success
+    relative_positions: bool = False  # Meta-World observations with goal/object - hand appended
 
     @property
     def key(self) -> str:
-        return f"{self.env_id.replace('/', '-')}_{self.demos}x{self.noise}"
+        extras = (f"_hold{self.steps_after_success}" if self.steps_after_success else "") + (
+            "_rel" if self.relative_positions else ""
+        )
+        return f"{self.env_id.replace('/', '-')}_{self.demos}x{self.noise}{extras}"
+
+    @property
+    def env_kwargs(self) -> dict:
+        """``gym.make`` kwargs of the demo, training and evaluation envs."""
+        return {"relative_positions": True} if self.relative_positions else {}
 
 
 GROUPS: dict[str, list[Dataset]] = {
     "mw10": [Dataset("mw10", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None) for t in MW_DEV],
     "mw50": [Dataset("mw50", f"pfrl_gym/MetaWorld-{t}-v3", 50, 0.3, None) for t in MW_DEV],
     "mt10": [Dataset("mt10", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None)],
+    # the same demonstrations continued past their success, with relative positions (issue #15, reach-v3)
+    "mt10hold": [Dataset("mt10hold", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None, HOLD_STEPS, True)],
     "aloha50": [
         Dataset("aloha50", "pfrl_gym/AlohaTransferCube-v0", 50, 0.3, 50),
         # insertion's expert fails every time from noise 0.2 on (zoo_configs/benchmarks.yml, aloha suite)
@@ -97,6 +110,8 @@ GROUP_TITLES = {
     "mw10": "Meta-World mw-dev tasks, 10 demonstrations (noise 0.3)",
     "mw50": "Meta-World mw-dev tasks, 50 demonstrations (noise 0.3)",
     "mt10": "Meta-World MT10, one policy, 100 demonstrations (10 per task, noise 0.3)",
+    "mt10hold": f"Meta-World MT10, the same 100 demonstrations continued {HOLD_STEPS} steps past their "
+    "success, observations with relative positions",
     "aloha50": "ALOHA bimanual, 50 demonstrations (transfer-cube noise 0.3, insertion 0.14)",
 }
 
@@ -133,7 +148,16 @@ def collect(dataset: Dataset) -> str:
 
     path = demo_path(dataset)
     if not (path / "data").exists():
-        collect_demos(dataset.env_id, dataset.demos, dataset.noise, seed=DEMO_SEED, path=path, overwrite=True)
+        collect_demos(
+            dataset.env_id,
+            dataset.demos,
+            dataset.noise,
+            seed=DEMO_SEED,
+            path=path,
+            env_kwargs=dataset.env_kwargs,
+            steps_after_success=dataset.steps_after_success,
+            overwrite=True,
+        )
     return str(path)
 
 
@@ -152,6 +176,8 @@ def run_library_arm(dataset: Dataset, arm: str, seed: int) -> dict:
 
     th.set_num_threads(1)
     algo, hyperparams = LIBRARY_ARMS[arm]
+    if dataset.env_kwargs:
+        hyperparams = {**hyperparams, "env_kwargs": dataset.env_kwargs}
     options = TrainOptions(
         algo=algo,
         env_id=dataset.env_id,
@@ -199,10 +225,10 @@ def run_reference_arm(dataset: Dataset, seed: int) -> dict:
     start = time.perf_counter()
     policy = train_reference(load_demos(demo_path(dataset)), chunk_size=5, steps=5000, seed=seed)
     seconds = time.perf_counter() - start
-    probe = gym.make(dataset.env_id)
+    probe = gym.make(dataset.env_id, **dataset.env_kwargs)
     seeds = evaluation_seeds(probe, dataset.eval_episodes)
     probe.close()
-    success, tasks = evaluate_reference(policy, dataset.env_id, seeds)
+    success, tasks = evaluate_reference(policy, dataset.env_id, seeds, dataset.env_kwargs)
     per_task = {}
     if len(set(tasks)) > 1:
         per_task = {task: float(np.mean(success[np.asarray(tasks) == task])) for task in sorted(set(tasks))}
@@ -329,12 +355,13 @@ def goals() -> str:
         bc, reference = _mean("mw10", dataset.env_id, "bc"), _mean("mw10", dataset.env_id, "reference")
         lines.append(_verdict(bc, reference, f"BC >= reference, {_short(dataset.env_id)} (10 demos)"))
     mt10 = GROUPS["mt10"][0].env_id
-    lines.append(_verdict(_mean("mt10", mt10, "bc"), 0.80, "MT10 BC >= 0.80"))
-    lines.append(_verdict(_mean("mt10", mt10, "bc", task="reach-v3"), 0.90, "MT10 BC reach-v3 >= 0.90"))
+    for group, label in (("mt10", "MT10"), ("mt10hold", f"MT10 (demos held {HOLD_STEPS} steps, relative positions)")):
+        lines.append(_verdict(_mean(group, mt10, "bc"), 0.80, f"{label} BC >= 0.80"))
+        lines.append(_verdict(_mean(group, mt10, "bc", task="reach-v3"), 0.90, f"{label} BC reach-v3 >= 0.90"))
     transfer, insertion = (d.env_id for d in GROUPS["aloha50"])
     lines.append(_verdict(_mean("aloha50", transfer, "bc"), 0.50, "ALOHA transfer-cube BC >= 0.50"))
     lines.append(_verdict(_mean("aloha50", insertion, "bc"), 0.20, "ALOHA insertion BC >= 0.20"))
-    for group in ("mw10", "mw50", "aloha50", "mt10"):
+    for group in ("mw10", "mw50", "aloha50", "mt10", "mt10hold"):
         for dataset in GROUPS[group]:
             awr, bc = _mean(group, dataset.env_id, "pf_awr"), _mean(group, dataset.env_id, "bc")
             lines.append(_verdict(awr, bc, f"PF-AWR >= BC, {_short(dataset.env_id)} ({group})"))

@@ -96,8 +96,15 @@ class _Episode:
     metadata: dict[str, Any]
 
 
-def _run_episode(env: gym.Env, expert: ScriptedExpert, episode_seed: int, episode_index: int) -> _Episode:
-    """One expert episode; the expert acts on the env's raw observations."""
+def _run_episode(
+    env: gym.Env, expert: ScriptedExpert, episode_seed: int, episode_index: int, steps_after_success: int = 0
+) -> _Episode:
+    """One expert episode; the expert acts on the env's raw observations.
+
+    With ``steps_after_success`` the env does not end episodes on success (:func:`collect_demos`
+    makes it so): the episode ends that many steps after its first success step (or at the
+    horizon), and its last step is marked terminated, as a success would have ended it.
+    """
     observation, info = env.reset(seed=episode_seed)
     expert.reset(observation, info)
     unwrapped = env.unwrapped
@@ -106,6 +113,7 @@ def _run_episode(env: gym.Env, expert: ScriptedExpert, episode_seed: int, episod
 
     observations, actions, rewards, terminations, truncations = [observation], [], [], [], []
     is_success = [bool(info.get("is_success", False))]
+    first_success: int | None = None
     done = False
     while not done:
         action = np.asarray(expert.act(observation), dtype=env.action_space.dtype)
@@ -122,7 +130,11 @@ def _run_episode(env: gym.Env, expert: ScriptedExpert, episode_seed: int, episod
         terminations.append(bool(terminated))
         truncations.append(bool(truncated))
         is_success.append(bool(info["is_success"]))
-        done = terminated or truncated
+        if first_success is None and is_success[-1]:
+            first_success = len(actions)
+        if steps_after_success and first_success is not None and len(actions) - first_success >= steps_after_success:
+            terminations[-1], truncations[-1] = True, False
+        done = terminations[-1] or truncations[-1]
 
     stacked_observations = _stack(observations)
     for name, array in _leaves(stacked_observations):
@@ -237,6 +249,7 @@ def collect_demos(
     env_kwargs: dict[str, Any] | None = None,
     expert: ScriptedExpert | None = None,
     max_episode_steps: int | None = None,
+    steps_after_success: int = 0,
     overwrite: bool = False,
 ) -> Path:
     """Roll out a scripted expert and save its episodes as a Minari dataset.
@@ -256,6 +269,11 @@ def collect_demos(
     :param expert: a :class:`~pfrl_gym.envs.experts.ScriptedExpert` to use instead of the registered
         one; it gets the same action noise.
     :param max_episode_steps: override the registered episode horizon.
+    :param steps_after_success: keep the expert acting this many steps after the episode's first
+        success (the env is made with ``terminate_on_success=False``), so that the demonstrations
+        also show what to do at the goal: holding it. Demonstrations that end on the success step
+        teach a policy nothing about the states just past it; on Meta-World reach-v3 (10 demos)
+        25 such steps raised a plain MLP learner from 0.46 to 0.68 (benchmarks/imitation.md).
     :param overwrite: replace an existing dataset at the target (it is kept until the new one is written).
     :return: the dataset directory (pass it to :func:`load_demos`).
     """
@@ -263,6 +281,8 @@ def collect_demos(
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     if noise < 0:
         raise ValueError(f"noise must be >= 0, got {noise}")
+    if isinstance(steps_after_success, bool) or not isinstance(steps_after_success, int) or steps_after_success < 0:
+        raise ValueError(f"steps_after_success must be a non-negative int, got {steps_after_success!r}")
     dataset_id = dataset_id or default_dataset_id(env_id, noise)
     if not DATASET_ID_RE.fullmatch(dataset_id):
         raise ValueError(
@@ -276,7 +296,18 @@ def collect_demos(
     make_kwargs = dict(env_kwargs or {})
     if max_episode_steps is not None:
         make_kwargs["max_episode_steps"] = max_episode_steps
-    env = gym.make(env_id, **make_kwargs)
+    if steps_after_success:
+        make_kwargs["terminate_on_success"] = False
+    try:
+        env = gym.make(env_id, **make_kwargs)
+    except TypeError as error:
+        if not steps_after_success or "terminate_on_success" not in str(error):
+            raise
+        raise ValueError(
+            f"steps_after_success={steps_after_success} needs an env that keeps running after a success "
+            f"(gym.make(..., terminate_on_success=False)), and {env_id} takes no such argument: "
+            "collect with steps_after_success=0"
+        ) from error
     try:
         if env.spec is None or env.spec.max_episode_steps is None:
             raise ValueError(
@@ -290,7 +321,7 @@ def collect_demos(
                 episode_expert = make_expert(env, noise=noise, seed=episode_seed)
             else:
                 episode_expert = NoisyExpert(expert, env.action_space, noise, episode_seed)
-            episodes.append(_run_episode(env, episode_expert, episode_seed, i))
+            episodes.append(_run_episode(env, episode_expert, episode_seed, i, int(steps_after_success)))
         expert_name = _expert_name(episode_expert)
 
         num_successes = sum(bool(episode.metadata["success"]) for episode in episodes)
@@ -306,6 +337,7 @@ def collect_demos(
                 "seed": int(seed),
                 "num_episodes": n_episodes,
                 "num_successes": num_successes,
+                "steps_after_success": int(steps_after_success),
             },
         }
         if path is None:

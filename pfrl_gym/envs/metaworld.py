@@ -49,6 +49,7 @@ __all__ = [
     "METAWORLD_INSTRUCTIONS",
     "METAWORLD_ID_PREFIX",
     "METAWORLD_HORIZON",
+    "METAWORLD_OBS_DIM",
     "NUM_VARIATIONS",
     "MetaWorldEnv",
     "MetaWorldExpert",
@@ -67,6 +68,11 @@ NUM_VARIATIONS = 50
 """Variations per task: Meta-World's ``_N_GOALS``."""
 METAWORLD_HORIZON = 500
 """Meta-World's episode length (``SawyerXYZEnv.max_path_length``), the registered ``max_episode_steps``."""
+METAWORLD_OBS_DIM = 39
+"""Meta-World's observation size (``MetaWorldEnv(relative_positions=True)`` appends 9 more)."""
+# relative_positions: goal - hand, object - hand, goal - object (hand 0:3, first object 4:7, goal 36:39)
+_MINUENDS = np.r_[36:39, 4:7, 36:39]
+_SUBTRAHENDS = np.r_[0:3, 0:3, 4:7]
 
 # Meta-World v3's MT1 / MT50 task names, in Meta-World's order (``metaworld.MT1.ENV_NAMES``).
 # Hard-coded so that registration does not import Meta-World; a test checks them against it.
@@ -298,7 +304,9 @@ class MetaWorldEnv(gym.Env):
     """One Meta-World v3 task with its 50 variations, goal visible (MT1 observations).
 
     Observations are Meta-World's 39 numbers (hand xyz, gripper opening, two
-    object poses, the same 18 from the previous step, goal xyz) as float32.
+    object poses, the same 18 from the previous step, goal xyz) as float32; with
+    ``relative_positions`` nine more follow: goal - hand, object - hand and goal - object
+    (the first object's position), the differences a reaching or placing controller acts on.
     Actions are ``[dx, dy, dz, gripper]`` in ``[-1, 1]`` (clipped). The episode
     terminates on success when ``terminate_on_success`` and is truncated by
     Meta-World at ``max_episode_steps = 500`` steps (the registered
@@ -313,6 +321,10 @@ class MetaWorldEnv(gym.Env):
         ``"sparse"`` for 1.0 on success steps and 0.0 elsewhere.
     :param terminate_on_success: end the episode (``terminated=True``) on the first success.
     :param benchmark_seed: seed of the 50 variations; keep it the same for every env of a run.
+    :param relative_positions: append the three difference vectors above to the observation.
+        A network given only absolute positions has to learn the subtraction from the few goal
+        placements its demonstrations show; on reach-v3 from 10 demonstrations the differences
+        raised a plain MLP learner from 0.46 to 0.64 (benchmarks/imitation.md).
     :param render_mode: ``None`` or ``"rgb_array"`` (offscreen MuJoCo; EGL is chosen when no
         ``MUJOCO_GL`` and no display is set).
     :param camera_name: MuJoCo camera for rendering; ``None`` is MuJoCo's free camera (upright).
@@ -330,6 +342,7 @@ class MetaWorldEnv(gym.Env):
         reward_type: Literal["dense", "sparse"] = "dense",
         terminate_on_success: bool = True,
         benchmark_seed: int = 0,
+        relative_positions: bool = False,
         render_mode: str | None = None,
         camera_name: str | None = None,
         width: int = 480,
@@ -356,6 +369,7 @@ class MetaWorldEnv(gym.Env):
         self.reward_type = reward_type
         self.terminate_on_success = bool(terminate_on_success)
         self.benchmark_seed = int(benchmark_seed)
+        self.relative_positions = bool(relative_positions)
         self.render_mode = render_mode
         self.task_idx: int | None = None
         self._tasks = benchmark_tasks(task_name, self.benchmark_seed)
@@ -369,15 +383,22 @@ class MetaWorldEnv(gym.Env):
         self._env.set_task(self._tasks[0])
         bounds = self._env.sawyer_observation_space
         self._obs_low, self._obs_high = bounds.low, bounds.high
-        self.observation_space = spaces.Box(
-            self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
-        )
+        low, high = self._obs_low, self._obs_high
+        if self.relative_positions:  # bounds of a - b: [low_a - high_b, high_a - low_b]
+            low, high = (
+                np.concatenate([low, low[_MINUENDS] - high[_SUBTRAHENDS]]),
+                np.concatenate([high, high[_MINUENDS] - low[_SUBTRAHENDS]]),
+            )
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.max_episode_steps = int(self._env.max_path_length)
 
     def _observation(self, raw: np.ndarray) -> np.ndarray:
         # Meta-World clips step observations to these bounds but not the reset one: clip both alike.
-        return np.clip(raw, self._obs_low, self._obs_high).astype(np.float32)
+        observation = np.clip(raw, self._obs_low, self._obs_high)
+        if self.relative_positions:
+            observation = np.concatenate([observation, observation[_MINUENDS] - observation[_SUBTRAHENDS]])
+        return observation.astype(np.float32)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -451,7 +472,8 @@ class MetaWorldExpert:
         self.policy = self._policy(self.env.task_name)
 
     def act(self, observation: np.ndarray) -> np.ndarray:
-        action = self.policy.get_action(np.asarray(observation, dtype=np.float64))
+        # Meta-World's policies read the goal as the last three numbers: drop relative_positions' extras
+        action = self.policy.get_action(np.asarray(observation[:METAWORLD_OBS_DIM], dtype=np.float64))
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
 

@@ -48,9 +48,11 @@ __all__ = ["MetaWorldMultiTaskEnv", "task_observation_bounds"]
 
 
 @functools.cache
-def task_observation_bounds(task_name: str, benchmark_seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def task_observation_bounds(
+    task_name: str, benchmark_seed: int = 0, relative_positions: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """``(low, high)`` of one task's observation space (cached per process; builds one throw-away env)."""
-    env = MetaWorldEnv(task_name, benchmark_seed=benchmark_seed)
+    env = MetaWorldEnv(task_name, benchmark_seed=benchmark_seed, relative_positions=relative_positions)
     try:
         return env.observation_space.low.copy(), env.observation_space.high.copy()
     finally:
@@ -64,6 +66,8 @@ class MetaWorldMultiTaskEnv(gym.Env):
     :param reward_type: ``"dense"`` (Meta-World's hand-shaped reward of the current task) or ``"sparse"``.
     :param terminate_on_success: end the episode on the first success.
     :param benchmark_seed: seed of every task's 50 variations; the same for all envs of a run.
+    :param relative_positions: append goal - hand, object - hand and goal - object to every
+        observation (:class:`~pfrl_gym.envs.metaworld.MetaWorldEnv`).
     :param render_mode: ``None`` or ``"rgb_array"`` (see :class:`~pfrl_gym.envs.metaworld.MetaWorldEnv`).
     :param camera_name: MuJoCo camera for rendering.
     :param width: rendered image width.
@@ -78,6 +82,7 @@ class MetaWorldMultiTaskEnv(gym.Env):
         reward_type: Literal["dense", "sparse"] = "dense",
         terminate_on_success: bool = True,
         benchmark_seed: int = 0,
+        relative_positions: bool = False,
         render_mode: str | None = None,
         camera_name: str | None = None,
         width: int = 480,
@@ -100,6 +105,7 @@ class MetaWorldMultiTaskEnv(gym.Env):
             reward_type=reward_type,
             terminate_on_success=terminate_on_success,
             benchmark_seed=benchmark_seed,
+            relative_positions=relative_positions,
             render_mode=render_mode,
             camera_name=camera_name,
             width=width,
@@ -112,7 +118,8 @@ class MetaWorldMultiTaskEnv(gym.Env):
         self.task_idx: int | None = None
         first = self._sub_env(self.task_name)  # checks the kwargs now, not at the first reset
         self.max_episode_steps = first.max_episode_steps
-        lows, highs = zip(*(task_observation_bounds(name, int(benchmark_seed)) for name in self.tasks), strict=True)
+        bounds = [task_observation_bounds(name, int(benchmark_seed), bool(relative_positions)) for name in self.tasks]
+        lows, highs = zip(*bounds, strict=True)
         self.observation_space = spaces.Box(np.min(lows, axis=0), np.max(highs, axis=0), dtype=np.float32)
         self.action_space = first.action_space
 

@@ -172,6 +172,13 @@ def _collect_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--path", type=str, default=None, help="dataset folder (default: Minari's root)")
     parser.add_argument("--dataset-id", type=str, default=None, help="Minari dataset id")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    parser.add_argument(
+        "--steps-after-success",
+        type=int,
+        default=0,
+        help="keep the expert acting N steps past each episode's first success (the env must take "
+        "terminate_on_success=False)",
+    )
     _add_env_kwargs(parser)
     parser.set_defaults(handler=_collect)
 
@@ -434,7 +441,17 @@ def _latest_run(args: argparse.Namespace) -> str:
 def _collect(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from pfrl_gym.zoo.collect import collect
 
-    collect(args.env, args.episodes, args.noise, args.seed, args.path, args.dataset_id, args.env_kwargs, args.overwrite)
+    collect(
+        args.env,
+        args.episodes,
+        args.noise,
+        args.seed,
+        args.path,
+        args.dataset_id,
+        args.env_kwargs,
+        args.overwrite,
+        steps_after_success=args.steps_after_success,
+    )
     return 0
 
 

@@ -20,6 +20,7 @@ def collect(
     dataset_id: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     overwrite: bool = False,
+    steps_after_success: int = 0,
 ) -> Path:
     """Collect ``n_episodes`` expert episodes (see :func:`pfrl_gym.data.demos.collect_demos`) and print a summary.
 
@@ -34,6 +35,7 @@ def collect(
         dataset_id=dataset_id,
         path=None if path is None else Path(path).resolve(),  # minari mis-joins relative paths
         env_kwargs=env_kwargs,
+        steps_after_success=steps_after_success,
         overwrite=overwrite,
     )
     summary = dataset_summary(directory)

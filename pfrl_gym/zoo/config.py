@@ -51,6 +51,7 @@ ZOO_KEYS: dict[str, str] = {
     "temporal_ensemble": "ACT temporal ensembling weight m >= 0: one env step per query (offline chunked algorithms)",
     "n_demos": "expert episodes to collect when neither --dataset nor --demos is given (algorithms with a dataset)",
     "demo_noise": "std of the expert's Gaussian action noise for those demos",
+    "demo_steps_after_success": "expert steps recorded past each demo's first success (the expert holding the goal)",
 }
 
 # set by the command line, never by a config
@@ -104,6 +105,7 @@ class RunConfig:
     :param temporal_ensemble: ACT's ``m`` of temporal ensembling, ``None``: none.
     :param n_demos: expert episodes to collect when no dataset is given.
     :param demo_noise: their action noise.
+    :param demo_steps_after_success: steps recorded past each of those demos' first success.
     :param source: ``<file>:<entry>`` the values came from.
     """
 
@@ -116,6 +118,7 @@ class RunConfig:
     temporal_ensemble: float | None = None
     n_demos: int | None = None
     demo_noise: float = 0.0
+    demo_steps_after_success: int = 0
     source: str = ""
 
     def to_dict(self) -> dict[str, Any]:
@@ -152,7 +155,7 @@ def _allowed_zoo_keys(spec: AlgoSpec) -> list[str]:
         # online algorithms count progress and log-probs in whole executed chunks
         keys += ["execute_steps", "temporal_ensemble"]
     if spec.takes_dataset:
-        keys += ["n_demos", "demo_noise"]
+        keys += ["n_demos", "demo_noise", "demo_steps_after_success"]
     return keys
 
 
@@ -279,6 +282,9 @@ def resolve_config(
         raise ZooError(f"temporal_ensemble ({where}) must be a number >= 0, got {temporal_ensemble!r}")
     n_demos = entry.pop("n_demos", None)
     demo_noise = float(entry.pop("demo_noise", 0.0))
+    steps_after_success = entry.pop("demo_steps_after_success", 0)
+    if isinstance(steps_after_success, bool) or not isinstance(steps_after_success, int) or steps_after_success < 0:
+        raise ZooError(f"demo_steps_after_success ({where}) must be an int >= 0, got {steps_after_success!r}")
     return RunConfig(
         hyperparams=_plain(entry),
         n_timesteps=n_timesteps_value,
@@ -289,6 +295,7 @@ def resolve_config(
         temporal_ensemble=None if temporal_ensemble is None else float(temporal_ensemble),
         n_demos=None if n_demos is None else _positive_int(n_demos, "n_demos", where),
         demo_noise=demo_noise,
+        demo_steps_after_success=steps_after_success,
         source=f"{path}:{key}",
     )
 

@@ -125,7 +125,13 @@ def run_pipeline(options: PipelineOptions) -> list[StageResult]:
     started = time.time()
     print(f"[1/3] collecting {n_demos} scripted-expert demos (action noise {noise:g})", flush=True)
     demos = collect(
-        options.env_id, n_demos, noise, options.seed, path=str(folder / "demos"), env_kwargs=awr_config.env_kwargs
+        options.env_id,
+        n_demos,
+        noise,
+        options.seed,
+        path=str(folder / "demos"),
+        env_kwargs=awr_config.env_kwargs,
+        steps_after_success=awr_config.demo_steps_after_success,
     )
     summary = dataset_summary(demos)
     stages.append(

@@ -118,6 +118,7 @@ def _demos(plan: _DemoPlan, options: TrainOptions, config: RunConfig, run: Run) 
             seed=options.seed,
             path=run.demos_path.resolve(),  # minari mis-joins relative paths
             env_kwargs=config.env_kwargs,
+            steps_after_success=config.demo_steps_after_success,
             overwrite=True,
         )
         path = str(directory)
