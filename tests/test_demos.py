@@ -267,3 +267,29 @@ def test_metaworld_reach_demos(tmp_path):
         assert trajectory.actions.shape[1] == spaces.flatdim(env.action_space)
         assert trajectory.success and trajectory.instruction
         assert trajectory.task == env.unwrapped.task_name
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("pfrl_gym.envs.metaworld") is None, reason="Meta-World adapter absent"
+)
+def test_demos_continue_the_given_steps_past_the_first_success(tmp_path):
+    from pfrl_gym.envs.metaworld import register_metaworld_envs
+
+    register_metaworld_envs()
+    reach = "pfrl_gym/MetaWorld-reach-v3"
+    ended = load_demos(collect_demos(reach, 2, seed=7, path=tmp_path / "ended"))
+    held = load_demos(collect_demos(reach, 2, seed=7, path=tmp_path / "held", steps_after_success=12))
+    for short, long in zip(ended, held, strict=True):
+        assert short.success and long.success
+        assert len(long.actions) == len(short.actions) + 12  # the same expert, 12 more steps at the goal
+        np.testing.assert_array_equal(long.actions[: len(short.actions)], short.actions)
+    summary = dataset_summary(tmp_path / "held")
+    assert summary["success_rate"] == 1.0
+
+
+def test_steps_after_success_needs_an_env_that_runs_past_success(tmp_path):
+    with pytest.raises(ValueError, match="terminate_on_success=False"):
+        collect_demos(POINT_REACH, 1, path=tmp_path / "d", steps_after_success=5)
+    with pytest.raises(ValueError, match="steps_after_success"):
+        collect_demos(POINT_REACH, 1, path=tmp_path / "d", steps_after_success=-1)
+    assert not (tmp_path / "d").exists()

@@ -192,6 +192,26 @@ def test_expert_succeeds_and_terminates_on_reach():
     env.close()
 
 
+def test_relative_positions_append_goal_and_object_minus_hand_and_the_expert_still_succeeds():
+    plain, relative = make_reach(), make_reach(relative_positions=True)
+    obs, _ = plain.reset(seed=3)
+    extended, _ = relative.reset(seed=3)
+    assert relative.observation_space.shape == (48,)
+    np.testing.assert_array_equal(extended[:39], obs)
+    hand, obj, goal = obs[0:3], obs[4:7], obs[36:39]
+    np.testing.assert_allclose(extended[39:], np.concatenate([goal - hand, obj - hand, goal - obj]), atol=1e-6)
+    assert relative.observation_space.contains(extended)
+    expert = make_expert(relative, noise=0.0, seed=0)
+    expert.reset(extended, {})
+    terminated = truncated = False
+    while not (terminated or truncated):
+        extended, _, terminated, truncated, info = relative.step(expert.act(extended))
+        assert relative.observation_space.contains(extended)
+    assert terminated and info["is_success"]  # the expert reads the 39 Meta-World numbers, not the extras
+    plain.close()
+    relative.close()
+
+
 def test_sparse_reward_without_termination():
     env = make_reach(reward_type="sparse", terminate_on_success=False)
     expert = make_expert(env)

@@ -195,3 +195,12 @@ def test_one_bc_run_on_mt10_logs_success_per_task(tmp_path):
         row = list(csv.DictReader(file))[-1]
     for task in MT10_TASKS:
         assert float(row[f"eval/success_rate/{task}"]) in (0.0, 1.0)  # one episode per task
+
+
+def test_relative_positions_reach_every_task():
+    env = gym.make("pfrl_gym/MetaWorld-MT10-v3", relative_positions=True)
+    for start in range(3):
+        obs, _ = env.reset(seed=start)
+        assert obs.shape == (48,) and env.observation_space.contains(obs)
+        np.testing.assert_allclose(obs[39:42], obs[36:39] - obs[0:3], atol=1e-6)
+    env.close()

@@ -412,3 +412,19 @@ def test_evaluation_seeds_follow_the_metaworld_protocol():
 
     assert evaluation_seeds(Variations()) == list(range(50))  # each variation once, reset(seed=k)
     assert evaluation_seeds(NoVariations(), 3) == [EVAL_SEED_BASE, EVAL_SEED_BASE + 1, EVAL_SEED_BASE + 2]
+
+
+def test_collect_holds_demos_past_success_from_the_cli_and_the_zoo_key_is_checked(tmp_path):
+    from pfrl_gym.data.demos import load_demos
+
+    reach = "pfrl_gym/MetaWorld-reach-v3"
+    for name, extra in (("ended", []), ("held", ["--steps-after-success", "6"])):
+        zoo("collect", "--env", reach, "-n", "1", "--seed", "3", "--path", name, *extra, cwd=tmp_path)
+    ended, held = (load_demos(tmp_path / name)[0] for name in ("ended", "held"))
+    assert len(held.actions) == len(ended.actions) + 6 and held.success
+    spec = get_algo("bc")
+    assert resolve_config(spec, reach, overrides={"demo_steps_after_success": 6}).demo_steps_after_success == 6
+    assert resolve_config(spec, reach).demo_steps_after_success == 0
+    for bad in (-1, True, 2.5):
+        with pytest.raises(ZooError, match="demo_steps_after_success"):
+            resolve_config(spec, reach, overrides={"demo_steps_after_success": bad})
