@@ -47,9 +47,21 @@ NOTES = BENCHMARK_DIR / "imitation" / "notes.md"
 CACHE = BENCHMARK_DIR / ".cache" / "imitation"
 DEMO_SEED = 1000
 HOLD_STEPS = 100
-ARMS = ("bc", "bc_success", "pf_awr", "pf_awr_success", "pf_awr_beta05", "bc_transformer", "reference")
+ARMS = (
+    "bc",
+    "bc_pertask",
+    "bc_success",
+    "pf_awr",
+    "pf_awr_pertask",
+    "pf_awr_success",
+    "pf_awr_beta05",
+    "bc_transformer",
+    "reference",
+)
 ARM_LABELS = {
     "bc": "BC",
+    "bc_pertask": "BC (per-task state statistics)",
+    "pf_awr_pertask": "PF-AWR (per-task state statistics)",
     "bc_success": "BC (successes only)",
     "pf_awr": "PF-AWR",
     "pf_awr_success": "PF-AWR (successes only)",
@@ -57,6 +69,8 @@ ARM_LABELS = {
     "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
 }
+# the zoo configs' policy with each task's states standardised by that task's statistics
+PER_TASK_POLICY = {"trunk": "mlp", "mlp_hidden": [512, 512], "per_task_statistics": True}
 # the library arms: (algorithm, hyperparameters over the zoo config's)
 LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "bc": ("bc", {}),
@@ -65,6 +79,8 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "pf_awr_success": ("pf_awr", {"imitate_failures": False}),
     "pf_awr_beta05": ("pf_awr", {"beta": 0.5, "weight_max": 20.0}),
     "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
+    "bc_pertask": ("bc", {"policy_kwargs": PER_TASK_POLICY}),
+    "pf_awr_pertask": ("pf_awr", {"policy_kwargs": PER_TASK_POLICY}),
 }
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
 

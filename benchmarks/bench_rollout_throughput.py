@@ -14,6 +14,7 @@ Writes ``benchmarks/rollout_throughput.md``.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 import time
@@ -43,6 +44,19 @@ def raw_rate(env_id: str, steps: int = 3000) -> float:
     rate = single_env_rate(env, steps)
     env.close()
     return rate
+
+
+def parallel_raw_rate(env_id: str, n_processes: int, steps: int = 3000) -> float:
+    """Summed env steps/s of ``n_processes`` processes stepping one raw env each, all at once.
+
+    The machine's own scaling: what ``n_processes`` cores give independent physics with no
+    transport at all, the ceiling of any worker design (shared caches, memory bandwidth and
+    virtual CPUs that are hyperthreads all show here).
+    """
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(n_processes) as pool:
+        pool.map(raw_rate, [env_id] * n_processes, chunksize=1)  # warm-up: imports and first builds
+        return float(sum(pool.starmap(raw_rate, [(env_id, steps)] * n_processes, chunksize=1)))
 
 
 def rollout_rate(env_id: str, n_workers: int, iterations: int) -> tuple[float, float]:
@@ -83,6 +97,12 @@ def main() -> None:
     for name, env_id in ENVS.items():
         raw = raw_rate(env_id)
         rows.append(f"| {name} | raw env, one core | 1 | {raw:.0f} | | 1.00 | |")
+        for n_processes in [n for n in args.workers if n > 1]:
+            together = parallel_raw_rate(env_id, n_processes)
+            rows.append(
+                f"| {name} | raw env, {n_processes} processes at once (the machine's ceiling) | {n_processes} | "
+                f"{together:.0f} | | {together / (raw * n_processes):.2f} | |"
+            )
         single = None
         for n_workers in args.workers:
             rate, startup = rollout_rate(env_id, n_workers, args.iterations)
@@ -99,6 +119,8 @@ def main() -> None:
 batched forward per decision step), best of {args.iterations} iterations. `ratio to ideal` is the
 rollout rate over the raw single-core rate times the processes stepping envs (issue #17's goal:
 >= 0.7; and 2 workers >= 1.7x one). The learner's forward shares the cores with the workers.
+The `processes at once` rows run that many raw envs in separate processes with no transport:
+the most any worker design can get from these cores.
 
 {chr(10).join(rows)}
 """

@@ -65,6 +65,11 @@ class ChunkedPolicy(BasePolicy):
     :param n_bins: bins per action dimension of the token head.
     :param log_std_init: initial log-std of the Gaussian head (in units of the data's action std
         once :meth:`fit_data_statistics` has run).
+    :param per_task_statistics: standardise the states of each task (each distinct instruction or
+        task index of the data) by that task's own statistics, states of a context the data did
+        not hold by the pooled ones. One multi-task policy then sees each task's inputs at its own
+        scale: on MT10 the pooled statistics spread reach-v3's goal positions over a sliver of
+        the input range (benchmarks/imitation.md).
     :param optimizer_class: optimiser (AdamW, as the paper).
     :param optimizer_kwargs: extra optimiser arguments, learning rate excluded.
     """
@@ -83,6 +88,7 @@ class ChunkedPolicy(BasePolicy):
         mlp_hidden: Sequence[int] = (256, 256),
         n_bins: int = 256,
         log_std_init: float = 0.0,
+        per_task_statistics: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
         optimizer_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = False,
@@ -106,6 +112,7 @@ class ChunkedPolicy(BasePolicy):
         self.d_model, self.n_layers, self.n_heads = int(d_model), int(n_layers), int(n_heads)
         self.state_token_dim, self.mlp_hidden = int(state_token_dim), tuple(int(n) for n in mlp_hidden)
         self.n_bins, self.log_std_init = int(n_bins), float(log_std_init)
+        self.per_task_statistics = bool(per_task_statistics)
         self.action_dim = int(np.prod(action_space.shape))
 
         if trunk == "transformer":
@@ -122,6 +129,10 @@ class ChunkedPolicy(BasePolicy):
         # Input normalisation (identity until fit_data_statistics): buffers, so saved with the policy
         self.register_buffer("state_loc", th.zeros(self.layout.state_dim))
         self.register_buffer("state_scale", th.ones(self.layout.state_dim))
+        # per_task_statistics: one row per context of the data (none until fit_data_statistics)
+        self.register_buffer("task_contexts", th.zeros(0, self.layout.context_length, dtype=th.long))
+        self.register_buffer("task_state_loc", th.zeros(0, self.layout.state_dim))
+        self.register_buffer("task_state_scale", th.ones(0, self.layout.state_dim))
 
         self._lr_schedule = lr_schedule
         learning_rate = DEFAULT_LEARNING_RATE if lr_schedule is None else lr_schedule(1)
@@ -145,6 +156,7 @@ class ChunkedPolicy(BasePolicy):
             mlp_hidden=self.mlp_hidden,
             n_bins=self.n_bins,
             log_std_init=self.log_std_init,
+            per_task_statistics=self.per_task_statistics,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -164,13 +176,24 @@ class ChunkedPolicy(BasePolicy):
         :param flat_observations: ``(N, flatdim)`` training observations (``spaces.flatten`` form).
         :param action_chunks: ``(N, H * A)`` the chunks imitated from them.
         """
-        states, _ = self.layout.split(np.asarray(flat_observations, dtype=np.float32), th.device("cpu"))
+        states, context = self.layout.split(np.asarray(flat_observations, dtype=np.float32), th.device("cpu"))
         if len(states) < 2:
             raise ValueError("data statistics need at least 2 observations")
         if not th.isfinite(states).all():
             raise ValueError("training observations hold NaN or inf: clean the dataset before training")
         self.state_loc.copy_(states.mean(dim=0))
         self.state_scale.copy_(states.std(dim=0).clamp(min=STATE_STD_FLOOR))
+        if self.per_task_statistics and context is not None:
+            contexts, task_of_row = th.unique(context, dim=0, return_inverse=True)
+            loc, scale = [], []
+            for k in range(len(contexts)):
+                rows = states[task_of_row == k]
+                loc.append(rows.mean(dim=0))
+                # a task seen in one observation only keeps the pooled spread
+                scale.append(rows.std(dim=0).clamp(min=STATE_STD_FLOOR) if len(rows) > 1 else self.state_scale)
+            self.task_contexts = contexts.to(self.device)
+            self.task_state_loc = th.stack(loc).to(self.device)
+            self.task_state_scale = th.stack(scale).to(self.device)
         if action_chunks is not None and isinstance(self.head, GaussianChunkHead):
             chunks = th.as_tensor(np.asarray(action_chunks, dtype=np.float32)).reshape(-1, self.action_dim)
             span = th.as_tensor(self.action_space.high - self.action_space.low, dtype=th.float32).reshape(-1)
@@ -205,8 +228,30 @@ class ChunkedPolicy(BasePolicy):
     def _hidden(self, obs: Observation | PyTorchObs) -> th.Tensor:
         """Trunk readout ``h`` with gradient (for training), from normalised states."""
         state, context = self.layout.split(obs, self.device)
-        state = ((state - self.state_loc) / self.state_scale).clamp(-NORMALIZED_STATE_CLIP, NORMALIZED_STATE_CLIP)
+        loc, scale = self._state_statistics(context)
+        state = ((state - loc) / scale).clamp(-NORMALIZED_STATE_CLIP, NORMALIZED_STATE_CLIP)
         return self.trunk(state, context)
+
+    def _state_statistics(self, context: th.Tensor | None) -> tuple[th.Tensor, th.Tensor]:
+        """``(loc, scale)`` the states are standardised by: per row's task, or pooled."""
+        if context is None or len(self.task_contexts) == 0:
+            return self.state_loc, self.state_scale
+        matches = (context[:, None, :] == self.task_contexts[None]).all(dim=2)  # (N, tasks)
+        known = matches.any(dim=1, keepdim=True)
+        task = matches.float().argmax(dim=1)
+        loc = th.where(known, self.task_state_loc[task], self.state_loc)
+        scale = th.where(known, self.task_state_scale[task], self.state_scale)
+        return loc, scale
+
+    def _load_from_state_dict(self, state_dict: dict[str, th.Tensor], prefix: str, *args: Any, **kwargs: Any) -> None:
+        # the per-task statistics have one row per task of the data they were fitted to
+        for name in ("task_contexts", "task_state_loc", "task_state_scale"):
+            saved = state_dict.get(prefix + name)
+            if saved is None:  # saved before per_task_statistics existed: none fitted
+                state_dict[prefix + name] = getattr(self, name)[:0]
+            else:
+                setattr(self, name, th.empty_like(saved, device=getattr(self, name).device))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
     def features(self, obs: Observation | PyTorchObs) -> th.Tensor:
         """``h = f(o, l)`` with the gradient stopped, ``(N, features_dim)``.
