@@ -284,3 +284,44 @@ def test_behaviour_cloning_fits_expert_chunks(demos, trunk, head):
     final_error = (policy(observations, deterministic=True)[0] - actions).abs().mean().item()
     assert final_loss < initial_loss - 1.0
     assert final_error < 0.5 * initial_error and final_error < 0.3
+
+
+def test_per_task_statistics_standardise_each_task_by_its_own_data_and_survive_save_load(tmp_path):
+    space = spaces.Dict({"state": spaces.Box(-10, 10, (3,), np.float32), "task": spaces.Discrete(3)})
+    action_space = spaces.Box(-1, 1, (2,), np.float32)
+    rng = np.random.default_rng(0)
+    # task 0's states sit around 5 with spread 0.1, task 1's around -3 with spread 2; task 2 is never seen
+    states = np.concatenate([5 + 0.1 * rng.standard_normal((50, 3)), -3 + 2 * rng.standard_normal((50, 3))])
+    tasks = np.repeat([0, 1], 50)
+    flat = flatten_observations(space, {"state": states.astype(np.float32), "task": tasks})
+    policy = ChunkedPolicy(space, action_space, trunk="mlp", mlp_hidden=(16,), per_task_statistics=True)
+    policy.fit_data_statistics(flat)
+    assert policy.task_contexts.tolist() == [[0], [1]]
+    th.testing.assert_close(policy.task_state_loc[0], th.as_tensor(states[:50].mean(0), dtype=th.float32))
+    th.testing.assert_close(policy.task_state_scale[1], th.as_tensor(states[50:].std(0, ddof=1), dtype=th.float32))
+    probe = {"state": np.full((3, 3), 5.0, np.float32), "task": np.array([0, 1, 2])}
+    loc, scale = policy._state_statistics(policy.layout.split(probe, policy.device)[1])
+    th.testing.assert_close(loc[0], policy.task_state_loc[0])
+    th.testing.assert_close(loc[1], policy.task_state_loc[1])
+    th.testing.assert_close(loc[2], policy.state_loc)  # an unseen task: the pooled statistics
+    th.testing.assert_close(scale[2], policy.state_scale)
+    pooled = ChunkedPolicy(space, action_space, trunk="mlp", mlp_hidden=(16,))
+    pooled.load_state_dict(policy.state_dict(), strict=False)
+    pooled.task_contexts = pooled.task_contexts[:0]  # the same weights without the per-task rows
+    assert not th.allclose(pooled.features(probe), policy.features(probe))
+
+    policy.save(tmp_path / "policy.pt")
+    loaded = ChunkedPolicy.load(tmp_path / "policy.pt", device="cpu")
+    assert loaded.per_task_statistics
+    th.testing.assert_close(loaded.features(probe), policy.features(probe))
+    th.testing.assert_close(loaded(flat, deterministic=True)[0], policy(flat, deterministic=True)[0])
+
+
+def test_a_policy_saved_before_per_task_statistics_loads_unchanged(demos):
+    policy = make_policy("mlp", "gaussian")
+    old_state = {k: v for k, v in policy.state_dict().items() if not k.startswith("task_")}
+    fresh = make_policy("mlp", "gaussian")
+    fresh.load_state_dict(old_state)  # strict: the missing per-task rows are none fitted
+    observations, _ = batch(demos)
+    assert len(fresh.task_contexts) == 0
+    th.testing.assert_close(fresh.features(observations), policy.features(observations))
