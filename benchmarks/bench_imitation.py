@@ -113,6 +113,7 @@ class Dataset:
 GROUPS: dict[str, list[Dataset]] = {
     "mw10": [Dataset("mw10", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None) for t in MW_DEV],
     "mw50": [Dataset("mw50", f"pfrl_gym/MetaWorld-{t}-v3", 50, 0.3, None) for t in MW_DEV],
+    "mw10hold": [Dataset("mw10hold", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, HOLD_STEPS, True) for t in MW_DEV],
     "mt10": [Dataset("mt10", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None)],
     # the same demonstrations continued past their success, with relative positions (issue #15, reach-v3)
     "mt10hold": [Dataset("mt10hold", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None, HOLD_STEPS, True)],
@@ -125,6 +126,8 @@ GROUPS: dict[str, list[Dataset]] = {
 GROUP_TITLES = {
     "mw10": "Meta-World mw-dev tasks, 10 demonstrations (noise 0.3)",
     "mw50": "Meta-World mw-dev tasks, 50 demonstrations (noise 0.3)",
+    "mw10hold": f"Meta-World mw-dev tasks, the same 10 demonstrations continued {HOLD_STEPS} steps past their "
+    "success, observations with relative positions",
     "mt10": "Meta-World MT10, one policy, 100 demonstrations (10 per task, noise 0.3)",
     "mt10hold": f"Meta-World MT10, the same 100 demonstrations continued {HOLD_STEPS} steps past their "
     "success, observations with relative positions",
@@ -367,17 +370,20 @@ def _verdict(value: float | None, bar: float | None, text: str) -> str:
 def goals() -> str:
     """The goals of issue #15, checked against the records (deterministic success, mean over seeds)."""
     lines = ["### Goals of issue #15", ""]
-    for dataset in GROUPS["mw10"]:
-        bc, reference = _mean("mw10", dataset.env_id, "bc"), _mean("mw10", dataset.env_id, "reference")
-        lines.append(_verdict(bc, reference, f"BC >= reference, {_short(dataset.env_id)} (10 demos)"))
+    for group in ("mw10", "mw10hold"):
+        for dataset in GROUPS[group]:
+            bc, reference = _mean(group, dataset.env_id, "bc"), _mean(group, dataset.env_id, "reference")
+            lines.append(_verdict(bc, reference, f"BC >= reference, {_short(dataset.env_id)} ({group})"))
     mt10 = GROUPS["mt10"][0].env_id
     for group, label in (("mt10", "MT10"), ("mt10hold", f"MT10 (demos held {HOLD_STEPS} steps, relative positions)")):
-        lines.append(_verdict(_mean(group, mt10, "bc"), 0.80, f"{label} BC >= 0.80"))
-        lines.append(_verdict(_mean(group, mt10, "bc", task="reach-v3"), 0.90, f"{label} BC reach-v3 >= 0.90"))
+        for arm in ("bc", "bc_pertask"):
+            name = ARM_LABELS[arm]
+            lines.append(_verdict(_mean(group, mt10, arm), 0.80, f"{label} {name} >= 0.80"))
+            lines.append(_verdict(_mean(group, mt10, arm, task="reach-v3"), 0.90, f"{label} {name} reach-v3 >= 0.90"))
     transfer, insertion = (d.env_id for d in GROUPS["aloha50"])
     lines.append(_verdict(_mean("aloha50", transfer, "bc"), 0.50, "ALOHA transfer-cube BC >= 0.50"))
     lines.append(_verdict(_mean("aloha50", insertion, "bc"), 0.20, "ALOHA insertion BC >= 0.20"))
-    for group in ("mw10", "mw50", "aloha50", "mt10", "mt10hold"):
+    for group in ("mw10", "mw50", "mw10hold", "aloha50", "mt10", "mt10hold"):
         for dataset in GROUPS[group]:
             awr, bc = _mean(group, dataset.env_id, "pf_awr"), _mean(group, dataset.env_id, "bc")
             lines.append(_verdict(awr, bc, f"PF-AWR >= BC, {_short(dataset.env_id)} ({group})"))
