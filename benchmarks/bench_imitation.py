@@ -114,6 +114,11 @@ GROUPS: dict[str, list[Dataset]] = {
     "mw10": [Dataset("mw10", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None) for t in MW_DEV],
     "mw50": [Dataset("mw50", f"pfrl_gym/MetaWorld-{t}-v3", 50, 0.3, None) for t in MW_DEV],
     "mw10hold": [Dataset("mw10hold", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, HOLD_STEPS, True) for t in MW_DEV],
+    # the two changes of mw10hold one at a time
+    "mw10hold_only": [Dataset("mw10hold_only", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, HOLD_STEPS) for t in MW_DEV],
+    "mw10rel_only": [
+        Dataset("mw10rel_only", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, relative_positions=True) for t in MW_DEV
+    ],
     "mt10": [Dataset("mt10", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None)],
     # the same demonstrations continued past their success, with relative positions (issue #15, reach-v3)
     "mt10hold": [Dataset("mt10hold", "pfrl_gym/MetaWorld-MT10-v3", 100, 0.3, None, HOLD_STEPS, True)],
@@ -128,6 +133,8 @@ GROUP_TITLES = {
     "mw50": "Meta-World mw-dev tasks, 50 demonstrations (noise 0.3)",
     "mw10hold": f"Meta-World mw-dev tasks, the same 10 demonstrations continued {HOLD_STEPS} steps past their "
     "success, observations with relative positions",
+    "mw10hold_only": f"Meta-World mw-dev tasks, 10 demonstrations continued {HOLD_STEPS} steps past their success",
+    "mw10rel_only": "Meta-World mw-dev tasks, 10 demonstrations, observations with relative positions",
     "mt10": "Meta-World MT10, one policy, 100 demonstrations (10 per task, noise 0.3)",
     "mt10hold": f"Meta-World MT10, the same 100 demonstrations continued {HOLD_STEPS} steps past their "
     "success, observations with relative positions",
