@@ -115,7 +115,9 @@ GROUPS: dict[str, list[Dataset]] = {
     "mw50": [Dataset("mw50", f"pfrl_gym/MetaWorld-{t}-v3", 50, 0.3, None) for t in MW_DEV],
     "mw10hold": [Dataset("mw10hold", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, HOLD_STEPS, True) for t in MW_DEV],
     # the two changes of mw10hold one at a time
-    "mw10hold_only": [Dataset("mw10hold_only", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, HOLD_STEPS) for t in MW_DEV],
+    "mw10hold_only": [
+        Dataset("mw10hold_only", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, HOLD_STEPS) for t in MW_DEV
+    ],
     "mw10rel_only": [
         Dataset("mw10rel_only", f"pfrl_gym/MetaWorld-{t}-v3", 10, 0.3, None, relative_positions=True) for t in MW_DEV
     ],
