@@ -13,30 +13,39 @@ from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.algos import rollout_workers as rw
 th.set_num_threads(1)
 T = {"send": 0.0, "wait0": 0.0, "wait1": 0.0, "policy": 0.0, "n": 0}
-def timed_step(self, index, actions):
-    t0 = time.perf_counter()
-    asked = []
-    for k, part in enumerate(self.slices):
-        mine = index[(index >= part.start) & (index < part.stop)]
-        if len(mine):
-            self._send(k, ("step", ((mine - part.start).tolist(), actions[mine])))
-            asked.append((k, mine))
-    t1 = time.perf_counter(); T["send"] += t1 - t0
-    out = []
-    for k, mine in asked:
-        a = time.perf_counter()
-        out.append((k, mine, self._receive(k)))
-        T[f"wait{k}"] += time.perf_counter() - a
-    T["n"] += 1
-    rewards, ended, successes, chunk_steps = [], [], [], []
-    for k, mine, (observations, r, e, s, c) in out:
-        rw._write(self._obs, mine, observations); rewards += r; ended += e; successes += s; chunk_steps += c
-    infos = [{"is_success": s, "chunk_steps": c} for s, c in zip(successes, chunk_steps)]
-    return rewards, ended, successes, chunk_steps, infos
+STEPPING = [False]  # only the sends and waits of decision steps count, not those of the resets
+
+
+def timed(method, key):
+    """``method`` of WorkerGroupRolloutEnv, adding its seconds to ``T[key(k)]`` during decision steps."""
+
+    def wrapper(self, k, *args):
+        start = time.perf_counter()
+        result = method(self, k, *args)
+        if STEPPING[0]:
+            T[key(k)] += time.perf_counter() - start
+        return result
+
+    return wrapper
+
+
+def counted(method):
+    def wrapper(self, *args):
+        STEPPING[0] = True
+        try:
+            return method(self, *args)
+        finally:
+            STEPPING[0] = False
+            T["n"] += 1
+
+    return wrapper
 
 
 def main():
-    rw.WorkerGroupRolloutEnv._step_members = timed_step
+    cls = rw.WorkerGroupRolloutEnv
+    cls._send = timed(cls._send, lambda k: "send")
+    cls._receive = timed(cls._receive, lambda k: f"wait{k}")
+    cls._step_members = counted(cls._step_members)
     env = make_group_vec_env("pfrl_gym/MetaWorld-coffee-pull-v3", 4, 8, chunk_size=5, seed=0, n_workers=2)
     policy = ChunkedPolicy(env.observation_space, env.action_space, lambda _: 1e-4); policy.set_training_mode(False)
     @th.no_grad()
