@@ -38,7 +38,7 @@ from _report import BENCHMARK_DIR, write_report  # noqa: E402
 
 from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, grpo_advantages  # noqa: E402
 from pfrl_gym.data import Trajectory  # noqa: E402
-from pfrl_gym.progress import ProgressField, advantages_from_values  # noqa: E402
+from pfrl_gym.progress import FAILURE_TARGETS, ProgressField, advantages_from_values  # noqa: E402
 
 #: reset-seed iterations far past any run's (a run of 320k env steps has about 40)
 FRESH_ITERATION = 10_000
@@ -73,11 +73,11 @@ class Standardised:
         return (torch.as_tensor(observations, dtype=torch.float32) - self.mean) / self.std
 
 
-def refit(model, encoder, feature_dim: int, updates: int):
-    """A new field of the run's configuration trained ``updates`` steps on the run's buffer."""
+def refit(model, encoder, feature_dim: int, updates: int, **overrides):
+    """A new field of the run's configuration (``overrides`` changed) trained ``updates`` steps on the run's buffer."""
     source = model.progress_field
     config = dict(source.config.__dict__)
-    config.update(feature_dim=feature_dim, seed=config["seed"] + 1)
+    config.update(feature_dim=feature_dim, seed=config["seed"] + 1, **overrides)
     field = ProgressField(**config)
     for observations, success, task in source.buffer.trajectories():
         field.add(Trajectory(observations, success, task))
@@ -117,6 +117,14 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=2)
     parser.add_argument("--extra-updates", type=int, nargs="*", default=[0, 100, 300])
     parser.add_argument("--refit", type=int, default=0, help="also train new fields this many updates (0: none)")
+    parser.add_argument(
+        "--refit-failure-targets",
+        nargs="*",
+        default=[],
+        choices=FAILURE_TARGETS,
+        help="instead of the raw-observation refit, refit on the policy features once per failure_targets option",
+    )
+    parser.add_argument("--output", default="progress_signal.md", help="report file under benchmarks/")
     args = parser.parse_args()
     torch.set_num_threads(1)
     runs = BENCHMARK_DIR / "online-guards" / args.variant / "runs"
@@ -151,7 +159,17 @@ def main() -> None:
             label = f"run's field + {extra} updates ({time.perf_counter() - start:.0f} s)" if extra else "run's field"
             for failure_goal in ("prototype", "group"):
                 lines.append(signal_row(label, field, episodes, stats, failure_goal))
-        if args.refit:
+        for targets in args.refit_failure_targets if args.refit else ():
+            start = time.perf_counter()
+            field = refit(
+                model, model._encoder(), model.progress_field.feature_dim, args.refit, failure_targets=targets
+            )
+            label = (
+                f"new field on policy features, failure_targets={targets}, {args.refit} updates "
+                f"({time.perf_counter() - start:.0f} s)"
+            )
+            lines.append(signal_row(label, field, episodes, stats, "prototype"))
+        if args.refit and not args.refit_failure_targets:
             observations = np.concatenate([obs for obs, _, _ in model.progress_field.buffer.trajectories()])
             for name, encoder, dim in (
                 ("policy features", model._encoder(), model.progress_field.feature_dim),
@@ -166,6 +184,10 @@ def main() -> None:
         f"python benchmarks/bench_progress_signal.py --variant {args.variant} --iterations {args.iterations} "
         f"--extra-updates {' '.join(map(str, args.extra_updates))}" + (f" --refit {args.refit}" if args.refit else "")
     )
+    if args.refit_failure_targets:
+        command += f" --refit-failure-targets {' '.join(args.refit_failure_targets)}"
+    if args.output != "progress_signal.md":
+        command += f" --output {args.output}"
     body = f"""
 `{command}`
 
@@ -183,7 +205,7 @@ reading the final policy's features or the raw observations standardised by the 
 
 {chr(10).join(lines)}
 """
-    write_report("progress_signal.md", "Progress signal: what A_prog says about each chunk", body)
+    write_report(args.output, "Progress signal: what A_prog says about each chunk", body)
 
 
 if __name__ == "__main__":

@@ -160,6 +160,25 @@ def test_loss_switches(point_reach_demos):
     assert {"step_loss", "con_loss"} <= set(field.update(batch_size=32)) and "td_loss" not in field.losses
 
 
+def test_failure_targets_leave_failures_out_of_the_own_terminal_terms(point_reach_demos, tmp_path):
+    failure = Trajectory(point_reach_demos[0].observations, False, point_reach_demos[0].task)
+    fields = {}
+    for targets in ("terminal", "upper", "none"):
+        fields[targets] = ProgressField(feature_dim=4, failure_targets=targets, **SMALL)
+        fields[targets].add(failure)
+    batch = fields["terminal"].sample(32)
+    metrics = {targets: field.update(batch=batch) for targets, field in fields.items()}  # same init, same batch
+    assert metrics["none"]["td_loss"] == 0.0 and metrics["none"]["step_loss"] == 0.0
+    assert metrics["terminal"]["step_loss"] > 0.0
+    # as an upper bound, values nearer than the failure's own count cost nothing
+    assert metrics["upper"]["step_loss"] < metrics["terminal"]["step_loss"]
+    assert metrics["upper"]["td_loss"] == metrics["terminal"]["td_loss"]
+    fields["upper"].save(tmp_path / "field.pt")
+    assert ProgressField.load(tmp_path / "field.pt").config.failure_targets == "upper"
+    with pytest.raises(ValueError, match="failure_targets must be one of"):
+        ProgressField(feature_dim=4, failure_targets="ignore")
+
+
 def test_save_load_round_trip_is_bit_exact(trained_field, point_reach_demos, tmp_path):
     path = tmp_path / "field.pt"
     trained_field.save(path)

@@ -46,6 +46,11 @@ def test_step_calibration_by_hand():
     value = torch.tensor([-4.0, -1.0])
     chunks = torch.tensor([3.0, 2.0])
     assert float(step_calibration_loss(value, chunks)) == pytest.approx(((-1.0) ** 2 + 1.0**2) / 2)
+    # as an upper bound (a failure's own terminal): only the sample that is too far (4 > 3 chunks) counts
+    upper = torch.tensor([True, True])
+    assert float(step_calibration_loss(value, chunks, upper_only=upper)) == pytest.approx((1.0**2 + 0.0) / 2)
+    mixed = torch.tensor([False, True])
+    assert float(step_calibration_loss(value, chunks, upper_only=mixed)) == pytest.approx((1.0 + 0.0) / 2)
 
 
 def test_goal_infonce_by_hand():

@@ -8,13 +8,21 @@
 """
 
 from pfrl_gym.progress.baselines import DirectScalarHead, MLPReadoutHead
-from pfrl_gym.progress.field import ABLATIONS, LOSS_TERMS, ProgressField, ProgressFieldConfig, advantages_from_values
+from pfrl_gym.progress.field import (
+    ABLATIONS,
+    FAILURE_TARGETS,
+    LOSS_TERMS,
+    ProgressField,
+    ProgressFieldConfig,
+    advantages_from_values,
+)
 from pfrl_gym.progress.head import ProgressFieldHead, ValueHead
 from pfrl_gym.progress.metrics import value_order_correlation
 from pfrl_gym.progress.prototypes import GoalPrototypes
 
 __all__ = [
     "ABLATIONS",
+    "FAILURE_TARGETS",
     "LOSS_TERMS",
     "DirectScalarHead",
     "GoalPrototypes",

@@ -38,7 +38,15 @@ from pfrl_gym.progress.losses import (
 )
 from pfrl_gym.progress.prototypes import GoalPrototypes
 
-__all__ = ["ProgressField", "ProgressFieldConfig", "LOSS_TERMS", "ABLATIONS", "Encoder", "advantages_from_values"]
+__all__ = [
+    "ProgressField",
+    "ProgressFieldConfig",
+    "LOSS_TERMS",
+    "ABLATIONS",
+    "FAILURE_TARGETS",
+    "Encoder",
+    "advantages_from_values",
+]
 
 Encoder = Callable[[torch.Tensor], torch.Tensor]
 
@@ -66,6 +74,12 @@ class _Goals:
 
 
 HEADS = {"field": ProgressFieldHead, "scalar": DirectScalarHead, "readout": MLPReadoutHead}
+#: what a FAILED trajectory's samples train toward their own terminal (successes always use eq. pf_td and
+#: eq. pf_step): ``"terminal"`` both terms as for successes (the paper: a failure's terminal is "where it
+#: ended"); ``"upper"`` eq. pf_step as an upper bound only, ``L = relu(-V - d)^2`` (the failure shows the
+#: terminal is at most ``d`` chunks away; a shorter way may exist, e.g. when it stalled); ``"none"`` no
+#: TD, step or subgoal term for failures (they enter the field only as contrastive negatives)
+FAILURE_TARGETS = ("terminal", "upper", "none")
 
 
 @dataclass
@@ -89,6 +103,7 @@ class ProgressFieldConfig:
     capacity: int = 1_000_000
     observation_dim: int | None = None
     action_dim: int = 0
+    failure_targets: str = "terminal"
     seed: int = 0
 
 
@@ -116,6 +131,8 @@ class ProgressField:
     :param observation_dim: size of stored observation vectors (what an encoder reads); ``None``: the
         stored rows are the features themselves, ``feature_dim`` values each (checked at ``add``).
     :param action_dim: store actions of this size with every step (0: none), for imitation from the buffer.
+    :param failure_targets: how failed trajectories train toward their own terminal, one of
+        :data:`FAILURE_TARGETS` (``"terminal"``: the paper).
     :param device: torch device of the head.
     :param seed: seeds the head initialisation and tuple sampling.
     """
@@ -139,6 +156,7 @@ class ProgressField:
         capacity: int = 1_000_000,
         observation_dim: int | None = None,
         action_dim: int = 0,
+        failure_targets: str = "terminal",
         device: torch.device | str = "cpu",
         seed: int = 0,
     ):
@@ -150,6 +168,8 @@ class ProgressField:
             raise ValueError(f"unknown progress head {head!r}; choose one of {sorted(HEADS)}")
         if not 0.0 < expectile < 1.0:
             raise ValueError(f"expectile must be in (0, 1), got {expectile}")
+        if failure_targets not in FAILURE_TARGETS:
+            raise ValueError(f"failure_targets must be one of {FAILURE_TARGETS}, got {failure_targets!r}")
         supports_contrastive = HEADS[head].supports_contrastive
         self.config = ProgressFieldConfig(
             feature_dim=int(feature_dim),
@@ -169,6 +189,7 @@ class ProgressField:
             capacity=capacity,
             observation_dim=observation_dim,
             action_dim=action_dim,
+            failure_targets=failure_targets,
             seed=seed,
         )
         self.device = torch.device(device)
@@ -335,15 +356,21 @@ class ProgressField:
         value_g = self.head.score(z_t, z_g)
         reached_g = torch.as_tensor(batch.next_is_goal, device=device)
         d_g = torch.as_tensor(batch.chunks_to_goal, device=device)
+        success = torch.as_tensor(batch.success, device=device)
+        # samples whose own-terminal TD / step terms count (all, or successes only: FAILURE_TARGETS)
+        targeted = success if cfg.failure_targets == "none" else None
+        upper_only = ~success if cfg.failure_targets == "upper" else None
         terms: dict[str, torch.Tensor] = {}
         if "td" in cfg.losses:
-            terms["td_loss"] = expectile_td_loss(value_g, target_next_g, reached_g, cfg.expectile)
+            terms["td_loss"] = expectile_td_loss(value_g, target_next_g, reached_g, cfg.expectile, targeted)
         if "step" in cfg.losses:
-            terms["step_loss"] = step_calibration_loss(value_g, d_g)
+            terms["step_loss"] = step_calibration_loss(value_g, d_g, targeted, upper_only)
         if "con" in cfg.losses:
             terms["con_loss"] = goal_contrastive_loss(z_goals, goals.success, goals.task, cfg.contrastive_temperature)
         if "sub" in cfg.losses and batch.has_subgoal.any():
             has_u = torch.as_tensor(batch.has_subgoal, device=device)
+            if targeted is not None:
+                has_u = has_u & targeted
             value_u = self.head.score(z_t, z_u)
             d_u = torch.as_tensor(batch.chunks_to_subgoal, device=device)
             never = torch.zeros_like(has_u)  # u > t+ always: the chunk never lands on the subgoal
@@ -352,7 +379,7 @@ class ProgressField:
                     value_u, target_next_u, never, cfg.expectile, has_u
                 )
             if "step" in cfg.losses:
-                terms["sub_step_loss"] = cfg.lambda_sub * step_calibration_loss(value_u, d_u, has_u)
+                terms["sub_step_loss"] = cfg.lambda_sub * step_calibration_loss(value_u, d_u, has_u, upper_only)
         total = torch.stack(list(terms.values())).sum()
         with torch.no_grad():
             residual = td_residual(value_g, target_next_g, reached_g)

@@ -52,10 +52,21 @@ def expectile_td_loss(
 
 
 def step_calibration_loss(
-    value: torch.Tensor, chunks_to_goal: torch.Tensor, mask: torch.Tensor | None = None
-):
-    """``L_step = E[(V(o_t, o_g) + d(t, g))^2]`` with ``d = (g - t) / H`` (eq. pf_step)."""
-    return _masked_mean((value + chunks_to_goal).pow(2), mask)
+    value: torch.Tensor,
+    chunks_to_goal: torch.Tensor,
+    mask: torch.Tensor | None = None,
+    upper_only: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """``L_step = E[(V(o_t, o_g) + d(t, g))^2]`` with ``d = (g - t) / H`` (eq. pf_step).
+
+    :param upper_only: bool per sample: there ``d`` is only an upper bound on the distance (the
+        trajectory took ``d`` chunks, a shorter way may exist), so only ``-V > d`` is penalised:
+        ``relu(-V - d)^2``.
+    """
+    error = value + chunks_to_goal
+    if upper_only is not None:
+        error = torch.where(upper_only, error.clamp(max=0.0), error)
+    return _masked_mean(error.pow(2), mask)
 
 
 def goal_contrastive_loss(
