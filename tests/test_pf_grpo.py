@@ -230,6 +230,12 @@ def test_save_load_resume(weak_bc, tmp_path):
     assert len(loaded.progress_field.buffer) == len(field.buffer) + 8
 
 
+def test_failure_targets_apply_to_a_pretrained_field(weak_bc):
+    model = PFGRPO.from_pretrained(weak_bc, POINT_REACH, **QUICK, field_kwargs={"failure_targets": "none"})
+    assert model.progress_field.config.failure_targets == "none"
+    assert PFGRPO.from_pretrained(weak_bc, POINT_REACH, **QUICK).progress_field.config.failure_targets == "terminal"
+
+
 def test_from_pretrained_rejects_another_env(weak_bc):
     plain = make_group_vec_env(POINT_REACH, 2, 4, chunk_size=H, instruction=False)
     with pytest.raises(ValueError, match="same env id"):

@@ -168,8 +168,7 @@ class ProgressField:
             raise ValueError(f"unknown progress head {head!r}; choose one of {sorted(HEADS)}")
         if not 0.0 < expectile < 1.0:
             raise ValueError(f"expectile must be in (0, 1), got {expectile}")
-        if failure_targets not in FAILURE_TARGETS:
-            raise ValueError(f"failure_targets must be one of {FAILURE_TARGETS}, got {failure_targets!r}")
+        _check_failure_targets(failure_targets)
         supports_contrastive = HEADS[head].supports_contrastive
         self.config = ProgressFieldConfig(
             feature_dim=int(feature_dim),
@@ -227,6 +226,12 @@ class ProgressField:
         return [] if self.buffer is None else list(self.buffer.tasks)
 
     # ---------------------------------------------------------------------- data
+    def set_failure_targets(self, failure_targets: str) -> None:
+        """Change how failed trajectories train toward their own terminal (:data:`FAILURE_TARGETS`) from now on,
+        e.g. on a field a pretraining run built (its weights and buffer are kept)."""
+        _check_failure_targets(failure_targets)
+        self.config.failure_targets = failure_targets
+
     def add(self, trajectory: Trajectory) -> None:
         """Store a trajectory for training (its terminal is its goal ``o_g``).
 
@@ -666,6 +671,11 @@ def advantages_from_values(
         progress = (trajectory_values[ahead] - trajectory_values[t]) / chunks
         results.append((-1.0 + progress).astype(np.float32))
     return results
+
+
+def _check_failure_targets(failure_targets: str) -> None:
+    if failure_targets not in FAILURE_TARGETS:
+        raise ValueError(f"failure_targets must be one of {FAILURE_TARGETS}, got {failure_targets!r}")
 
 
 def _resolve_losses(losses: Sequence[str] | str | None, supports_contrastive: bool) -> tuple[str, ...]:

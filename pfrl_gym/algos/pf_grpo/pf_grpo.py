@@ -244,7 +244,8 @@ class PFGRPO(IterationLearner):
     :param features: ``"policy"`` (trunk readout) or ``"raw"`` (flat observations) for the field.
     :param demos: offline demonstrations kept in the field's buffer (dataset path/id or trajectories).
     :param progress_field: a field to continue from (e.g. a PF-AWR run's); built here if ``None``.
-    :param field_kwargs: :class:`~pfrl_gym.progress.ProgressField` arguments for a new field.
+    :param field_kwargs: :class:`~pfrl_gym.progress.ProgressField` arguments for a new field; of them
+        ``failure_targets`` also applies to a given (pretrained) field.
     :param policy_kwargs: :class:`~pfrl_gym.algos.ChunkedPolicy` arguments.
     """
 
@@ -389,6 +390,8 @@ class PFGRPO(IterationLearner):
                 seed=self.seed,
                 field_kwargs=self.field_kwargs,
             )
+        elif "failure_targets" in self.field_kwargs:  # a training rule, not architecture: applies to a given field
+            self.progress_field.set_failure_targets(self.field_kwargs["failure_targets"])
         self.add_demonstrations(self._demos)
         self._demos = None
         self.reference_policy: ChunkedPolicy | None = None
