@@ -33,6 +33,8 @@ VARIANTS = {
     "lambda-0.25": "as lr; lambda_prog 0.25",
     "uniform-groups": "as lr; A_prog only in groups where A_GRPO is 0 (all succeeded or all failed)",
     "horizon-5": "as lr; A_prog over 5 chunks, -1 + (V(t+5) - V(t)) / 5 (progress_horizon 5)",
+    "targets-none": "as lr; the field trains failed rollouts only as contrastive negatives (failure_targets none)",
+    "targets-upper": "as lr; a failure's chunk count to its terminal only bounds the distance (failure_targets upper)",
     "credit-0.5": "basketball + peg-insert-side, GRPO vs graded trajectory rewards (failure_credit 0.5, lambda_prog 0)",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}
