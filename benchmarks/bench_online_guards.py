@@ -35,6 +35,7 @@ VARIANTS = {
     "horizon-5": "as lr; A_prog over 5 chunks, -1 + (V(t+5) - V(t)) / 5 (progress_horizon 5)",
     "targets-none": "as lr; the field trains failed rollouts only as contrastive negatives (failure_targets none)",
     "targets-upper": "as lr; a failure's chunk count to its terminal only bounds the distance (failure_targets upper)",
+    "targets-none-centred": "as targets-none; A_prog minus its group mean (progress_baseline group)",
     "credit-0.5": "basketball + peg-insert-side, GRPO vs graded trajectory rewards (failure_credit 0.5, lambda_prog 0)",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}
