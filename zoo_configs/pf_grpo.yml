@@ -12,7 +12,13 @@
 # dual_clip): benchmarks/online_guards.md. The advantage stays the paper's raw A_prog (lambda_prog 1, failures
 # toward the task prototype): none of the measured alternatives (failure_goal, progress_groups,
 # progress_horizon, lambda_prog 0.25, failure_credit) beat GRPO or each other beyond a run's noise
-# (benchmarks/online-guards/notes.md, second pilot).
+# (benchmarks/online-guards/notes.md, second pilot). On Meta-World the field trains failed rollouts only as
+# contrastive negatives (field_kwargs failure_targets: none; the paper's "terminal" asks a time-limited,
+# often stalled failure to sit T - t chunks from its own terminal, and its A_prog was mostly noise): on
+# mw-ft, seed 0, side by side with GRPO from the same BC starts, this PF-GRPO won 1, tied 4 and lost 3 of
+# 8 tasks (mean 0.64 vs GRPO 0.67) where the paper's rule lost 6 and tied 2 (0.51 vs 0.65, 2 seeds, an
+# earlier machine): benchmarks/mw-ft-targets-none/notes.md, benchmarks/online-guards/notes.md (third pilot).
+# Not measured yet on MT10 (which inherits it) or from PF-AWR starts; ALOHA and PointReach keep the paper's.
 
 default: &default
   n_timesteps: !!float 1e5
@@ -60,7 +66,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   temperature: 1.0       # PF-AWR's sampled success on door-open is 0.62: groups are mixed, GRPO has signal
   pf_updates_per_iteration: 20  # 0.56-0.77 s/iteration on CPU: +7.5-9% over a GRPO iteration (benchmarks/online_overhead.md)
   policy_kwargs: {trunk: mlp}
-  field_kwargs: {hidden_dim: 256}
+  field_kwargs: {hidden_dim: 256, failure_targets: none}  # applied to a pretrained run's field too
 
 pfrl_gym/MetaWorld-push-v3: *metaworld
 pfrl_gym/MetaWorld-pick-place-v3: *metaworld
