@@ -52,14 +52,16 @@ def final_model(variant: str, task_dir: Path) -> Path:
     return models[-1]
 
 
+def own_terminal_errors(field, episode, encoder=None) -> np.ndarray:
+    """``|V_bar(o_t, o_T) + (T - t)|`` for ``t = 0 .. T`` of one rollout (chunks to its own terminal)."""
+    rows = episode.features if encoder is None else episode.observations
+    values = field.value(rows, rows[-1], encoder, target=True)
+    return np.abs(values + np.arange(len(values))[::-1])
+
+
 def own_terminal_error(field, episodes, encoder=None) -> float:
-    """Mean ``|V_bar(o_t, o_T) + (T - t)|`` over the rollouts (chunks to their own terminal)."""
-    errors = []
-    for episode in episodes:
-        rows = episode.features if encoder is None else episode.observations
-        values = field.value(rows, rows[-1], encoder, target=True)
-        errors.append(np.abs(values + np.arange(len(values))[::-1]).mean())
-    return float(np.mean(errors))
+    """Mean of :func:`own_terminal_errors` over the rollouts."""
+    return float(np.mean([own_terminal_errors(field, episode, encoder).mean() for episode in episodes]))
 
 
 class Standardised:
@@ -84,6 +86,23 @@ def refit(model, encoder, feature_dim: int, updates: int, **overrides):
     for _ in range(updates):
         field.update(model.pf_batch_size, encoder)
     return field
+
+
+def refit_specs(model, args) -> list[tuple[str, object, int, dict]]:
+    """``(label, encoder, feature_dim, field overrides)`` of each new field ``--refit`` trains: one per
+    ``--refit-failure-targets`` option on the policy features, else the policy features and the
+    standardised raw observations."""
+    policy = (model._encoder(), model.progress_field.feature_dim)
+    if args.refit_failure_targets:
+        return [
+            (f"policy features, failure_targets={targets}", *policy, {"failure_targets": targets})
+            for targets in args.refit_failure_targets
+        ]
+    observations = np.concatenate([obs for obs, _, _ in model.progress_field.buffer.trajectories()])
+    return [
+        ("policy features", *policy, {}),
+        ("standardised raw observations", Standardised(observations), observations.shape[1], {}),
+    ]
 
 
 def signal_row(label: str, field, episodes, stats, failure_goal: str, encoder=None) -> str:
@@ -159,27 +178,12 @@ def main() -> None:
             label = f"run's field + {extra} updates ({time.perf_counter() - start:.0f} s)" if extra else "run's field"
             for failure_goal in ("prototype", "group"):
                 lines.append(signal_row(label, field, episodes, stats, failure_goal))
-        for targets in args.refit_failure_targets if args.refit else ():
+        for name, encoder, dim, overrides in refit_specs(model, args) if args.refit else ():
             start = time.perf_counter()
-            field = refit(
-                model, model._encoder(), model.progress_field.feature_dim, args.refit, failure_targets=targets
-            )
-            label = (
-                f"new field on policy features, failure_targets={targets}, {args.refit} updates "
-                f"({time.perf_counter() - start:.0f} s)"
-            )
-            lines.append(signal_row(label, field, episodes, stats, "prototype"))
-        if args.refit and not args.refit_failure_targets:
-            observations = np.concatenate([obs for obs, _, _ in model.progress_field.buffer.trajectories()])
-            for name, encoder, dim in (
-                ("policy features", model._encoder(), model.progress_field.feature_dim),
-                ("standardised raw observations", Standardised(observations), observations.shape[1]),
-            ):
-                start = time.perf_counter()
-                field = refit(model, encoder, dim, args.refit)
-                label = f"new field on {name}, {args.refit} updates ({time.perf_counter() - start:.0f} s)"
-                scoring_encoder = None if name == "policy features" else encoder
-                lines.append(signal_row(label, field, episodes, stats, "prototype", scoring_encoder))
+            field = refit(model, encoder, dim, args.refit, **overrides)
+            label = f"new field on {name}, {args.refit} updates ({time.perf_counter() - start:.0f} s)"
+            scoring_encoder = None if name.startswith("policy features") else encoder
+            lines.append(signal_row(label, field, episodes, stats, "prototype", scoring_encoder))
     command = (
         f"python benchmarks/bench_progress_signal.py --variant {args.variant} --iterations {args.iterations} "
         f"--extra-updates {' '.join(map(str, args.extra_updates))}" + (f" --refit {args.refit}" if args.refit else "")

@@ -4,7 +4,7 @@
 
 Loads the final PF-GRPO policy and field of each task of an online-guards pilot variant, collects
 fresh iterations (reset seeds the run never used), and for every chunk measures how far the hand
-moved (the first 3 of the 39 Meta-World state numbers, metres) and the chunk's A_prog
+moved (the first 3 numbers of the Meta-World state, metres) and the chunk's A_prog
 (eq. progress_advantage; goal: own terminal for successes, the task prototype for failures), and the
 failures' values toward their OWN terminal (what the field was trained on: eq. pf_step says
 V_bar(o_t, o_T) = -(T - t) there). Prints per task: the share
@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from bench_progress_signal import FRESH_ITERATION, final_model  # noqa: E402
+from bench_progress_signal import FRESH_ITERATION, final_model, own_terminal_errors  # noqa: E402
 
 from pfrl_gym.algos.pf_grpo import PFGRPO  # noqa: E402
 from pfrl_gym.data import Trajectory  # noqa: E402
@@ -45,6 +45,8 @@ def main() -> None:
     for task_dir in sorted(runs.iterdir()):
         model = PFGRPO.load(final_model(args.variant, task_dir), device="cpu")
         field = model.progress_field
+        state_dim = model.observation_space["state"].shape[0]  # the flat vector ends with the state
+        hand = slice(-state_dim, -state_dim + 3)
         episodes = [
             e
             for k in range(args.iterations)
@@ -56,13 +58,12 @@ def main() -> None:
         rows = {True: {"stall": [], "move": []}, False: {"stall": [], "move": []}}
         own_err = {"stall": [], "move": []}
         for e, a in zip(episodes, progress, strict=True):
-            moved = np.linalg.norm(np.diff(e.observations[:, -39:-36], axis=0), axis=1)  # (T,)
+            moved = np.linalg.norm(np.diff(e.observations[:, hand], axis=0), axis=1)  # (T,)
             stall = moved < STALL_M
             rows[e.success]["stall"].append(a[stall])
             rows[e.success]["move"].append(a[~stall])
             if not e.success:
-                own = field.value(e.features, e.features[-1], None, target=True)[:-1]
-                err = np.abs(own + np.arange(len(own), 0, -1))
+                err = own_terminal_errors(field, e)[:-1]  # per chunk start; the terminal's own error is 0
                 own_err["stall"].append(err[stall])
                 own_err["move"].append(err[~stall])
         name = task_dir.name.split("-", 2)[2]
