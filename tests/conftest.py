@@ -33,9 +33,7 @@ def rollout_expert(env: gym.Env, noise: float, seed: int, task="point-reach") ->
         actions.append(action)
         success = success or bool(info["is_success"])
         if terminated or truncated:
-            return Trajectory(
-                np.array(observations), success, task, actions=np.array(actions), info={"seed": seed}
-            )
+            return Trajectory(np.array(observations), success, task, actions=np.array(actions), info={"seed": seed})
 
 
 @pytest.fixture(scope="session")

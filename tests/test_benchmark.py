@@ -101,8 +101,15 @@ def test_the_report_splits_a_multi_task_env_by_task(tmp_path):
         for seed in suite.seeds:
             split = {"reach-v3": 1.0 - seed, "push-v3": 0.0} if "MT10" in task else {}
             records[RunKey(task, "bc", seed)] = {
-                "task": task, "arm": "bc", "seed": seed, "success": 0.5, "wall_seconds": 1.0, "eval_seconds": 0.5,
-                "diagnostics": {}, "curve": {"steps": [5], "success": [0.5]}, "task_success": split,
+                "task": task,
+                "arm": "bc",
+                "seed": seed,
+                "success": 0.5,
+                "wall_seconds": 1.0,
+                "eval_seconds": 0.5,
+                "diagnostics": {},
+                "curve": {"steps": [5], "success": [0.5]},
+                "task_success": split,
             }
     report = write_report(suite, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite mt", 0.0).read_text()
     table = report.split("## Final success rate per task of a multi-task env")[1].split("## Training time")[0]

@@ -73,9 +73,7 @@ def rerun_episode(episode_seed: int, noise: float) -> tuple[np.ndarray, np.ndarr
 
 @pytest.fixture(scope="module")
 def noisy_dataset(tmp_path_factory):
-    return collect_demos(
-        POINT_REACH, N_EPISODES, noise=0.3, seed=10, path=tmp_path_factory.mktemp("d") / "noisy"
-    )
+    return collect_demos(POINT_REACH, N_EPISODES, noise=0.3, seed=10, path=tmp_path_factory.mktemp("d") / "noisy")
 
 
 def test_round_trip_matches_a_replay_of_the_same_seeds(noisy_dataset):
@@ -131,14 +129,10 @@ def test_given_expert_is_used_and_named(tmp_path):
 
 
 def test_max_episode_steps_and_env_kwargs_are_applied(tmp_path):
-    path = collect_demos(
-        POINT_REACH, 2, path=tmp_path / "short", max_episode_steps=3, env_kwargs={"step_size": 0.01}
-    )
+    path = collect_demos(POINT_REACH, 2, path=tmp_path / "short", max_episode_steps=3, env_kwargs={"step_size": 0.01})
     for trajectory in load_demos(path):
         assert trajectory.num_steps == 3 and not trajectory.success
-        np.testing.assert_allclose(
-            np.abs(np.diff(trajectory.observations[:, :2], axis=0)).max(), 0.01, atol=1e-6
-        )
+        np.testing.assert_allclose(np.abs(np.diff(trajectory.observations[:, :2], axis=0)).max(), 0.01, atol=1e-6)
 
 
 def test_dict_observations_are_flattened(tmp_path):
@@ -148,9 +142,7 @@ def test_dict_observations_are_flattened(tmp_path):
     trajectory = load_demos(path, observation_space=env.observation_space)[0]
     observation, _ = env.reset(seed=0)
     assert trajectory.observations.shape[1] == 4 and trajectory.success
-    np.testing.assert_array_equal(
-        trajectory.observations[0], spaces.flatten(env.observation_space, observation)
-    )
+    np.testing.assert_array_equal(trajectory.observations[0], spaces.flatten(env.observation_space, observation))
 
 
 def test_minari_root_and_dataset_id(tmp_path, monkeypatch):
@@ -191,16 +183,12 @@ def test_directory_that_is_not_a_dataset_is_refused(tmp_path):
 @pytest.mark.parametrize(
     "damage",
     [
-        pytest.param(
-            lambda data: (data / "main_data.hdf5").write_bytes(b"\x00garbage" * 64), id="garbled-hdf5"
-        ),
+        pytest.param(lambda data: (data / "main_data.hdf5").write_bytes(b"\x00garbage" * 64), id="garbled-hdf5"),
         pytest.param(
             lambda data: (data / "main_data.hdf5").write_bytes((data / "main_data.hdf5").read_bytes()[:3000]),
             id="truncated-hdf5",
         ),
-        pytest.param(
-            lambda data: (data / "metadata.json").write_text('{"total_episodes": 6, "da'), id="garbled-json"
-        ),
+        pytest.param(lambda data: (data / "metadata.json").write_text('{"total_episodes": 6, "da'), id="garbled-json"),
         pytest.param(lambda data: (data / "main_data.hdf5").unlink(), id="missing-hdf5"),
     ],
 )
@@ -215,10 +203,7 @@ def test_corrupt_dataset_raises_value_error(tmp_path, damage):
 
 def test_space_mismatch_raises(noisy_dataset):
     env = gym.make(POINT_REACH)
-    assert (
-        len(load_demos(noisy_dataset, observation_space=env.observation_space, action_space=env.action_space))
-        == 6
-    )
+    assert len(load_demos(noisy_dataset, observation_space=env.observation_space, action_space=env.action_space)) == 6
     with pytest.raises(ValueError, match=r"observation space .*PointReach-v0"):
         load_demos(noisy_dataset, observation_space=spaces.Box(-1.0, 1.0, shape=(5,), dtype=np.float32))
     with pytest.raises(ValueError, match="action space"):
@@ -251,9 +236,7 @@ def test_bad_arguments_raise(tmp_path, monkeypatch, kwargs, match):
         collect_demos(POINT_REACH, **arguments)
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("pfrl_gym.envs.metaworld") is None, reason="Meta-World adapter absent"
-)
+@pytest.mark.skipif(importlib.util.find_spec("pfrl_gym.envs.metaworld") is None, reason="Meta-World adapter absent")
 def test_metaworld_reach_demos(tmp_path):
     from pfrl_gym.envs.metaworld import register_metaworld_envs
 
@@ -269,9 +252,7 @@ def test_metaworld_reach_demos(tmp_path):
         assert trajectory.task == env.unwrapped.task_name
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("pfrl_gym.envs.metaworld") is None, reason="Meta-World adapter absent"
-)
+@pytest.mark.skipif(importlib.util.find_spec("pfrl_gym.envs.metaworld") is None, reason="Meta-World adapter absent")
 def test_demos_continue_the_given_steps_past_the_first_success(tmp_path):
     from pfrl_gym.envs.metaworld import register_metaworld_envs
 

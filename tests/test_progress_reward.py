@@ -46,9 +46,7 @@ def test_check_env_point_reach(mode):
 def test_check_env_fetch_reach():
     gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
     gym.register_envs(gymnasium_robotics)
-    check_env(
-        ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD), skip_render_check=True
-    )
+    check_env(ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD), skip_render_check=True)
 
 
 def test_check_env_metaworld_reach():
@@ -88,9 +86,7 @@ def test_modes_and_original_reward_kept(pretrained_field):
     policy = make_expert(gym.make(POINT_REACH), noise=0.0).act
     out = {}
     for mode in ("add", "replace", "info"):
-        env = ProgressRewardWrapper(
-            gym.make(POINT_REACH), pretrained_field, mode=mode, scale=2.0, learn=False
-        )
+        env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode=mode, scale=2.0, learn=False)
         out[mode] = run_episode(env, policy, seed=5)
     adv = np.array([i["progress_advantage"] for i in out["info"][0][1:]])
     env_reward = out["info"][1]
@@ -110,13 +106,9 @@ def test_frozen_field_is_deterministic(pretrained_field):
 
 
 def test_prototype_goal_not_ready_until_a_success():
-    env = ProgressRewardWrapper(
-        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=32
-    )
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=32)
     infos, _ = run_episode(env, make_expert(env, noise=0.0).act, seed=0)
-    assert not any(i["progress_ready"] for i in infos) and all(
-        i["progress_advantage"] == 0 for i in infos[1:]
-    )
+    assert not any(i["progress_ready"] for i in infos) and all(i["progress_advantage"] == 0 for i in infos[1:])
     assert env.progress_field.buffer.num_added == 1 and env.progress_field.prototype_ready("point-reach")
     infos, _ = run_episode(env, make_expert(env, noise=0.0).act, seed=1)
     assert all(i["progress_ready"] for i in infos)
@@ -136,9 +128,7 @@ def test_online_learning_schedule():
 def test_hindsight_relabelling_of_failed_goal_env_episodes():
     gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
     gym.register_envs(gymnasium_robotics)
-    env = ProgressRewardWrapper(
-        gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gradient_steps=2, batch_size=32
-    )
+    env = ProgressRewardWrapper(gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gradient_steps=2, batch_size=32)
     rng = np.random.default_rng(0)
     failures = 0
     for seed in range(3):
@@ -231,13 +221,74 @@ def test_vec_wrapper_matches_single_env_wrapper_across_episode_ends(pretrained_f
 def test_sb3_ppo_and_sac_train_on_wrapped_env():
     from stable_baselines3 import PPO, SAC
 
-    env = ProgressRewardWrapper(
-        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64
-    )
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64)
     PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=1, seed=0, device="cpu").learn(1024)
     assert env.progress_field.buffer.num_added > 10
-    env = ProgressRewardWrapper(
-        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64
-    )
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=64)
     SAC("MlpPolicy", env, learning_starts=500, batch_size=32, seed=0, device="cpu").learn(1000)
     assert env.progress_field.num_updates > 0
+
+
+def _randomised_head(feature_dim: int, hidden_dim: int, seed: int):
+    """A ProgressFieldHead whose LayerNorm affines are not the identity (folding them must matter)."""
+    import torch
+
+    from pfrl_gym.progress.head import ProgressFieldHead
+
+    torch.manual_seed(seed)
+    head = ProgressFieldHead(feature_dim, 32, hidden_dim)
+    with torch.no_grad():
+        for module in head.modules():
+            if isinstance(module, torch.nn.LayerNorm):
+                module.weight.uniform_(0.5, 1.5)
+                module.bias.uniform_(-0.3, 0.3)
+    return head
+
+
+def test_numpy_head_matches_torch_head():
+    import torch
+
+    from pfrl_gym.progress.numpy_head import NumpyResidualMLP
+
+    head = _randomised_head(feature_dim=7, hidden_dim=48, seed=3)
+    features = np.random.default_rng(0).normal(0, 3, (5, 7)).astype(np.float32)
+    with torch.no_grad():
+        expected = head.embed(torch.as_tensor(features)).numpy()
+    np.testing.assert_allclose(NumpyResidualMLP(head.phi)(features), expected, atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(NumpyResidualMLP(head.phi)(features[:1]), expected[:1], atol=1e-5, rtol=1e-5)
+
+
+def _prototype_value(field: ProgressField, states: np.ndarray, task) -> np.ndarray:
+    import torch
+
+    with torch.no_grad():
+        z = field.target_head.embed(torch.as_tensor(states, dtype=torch.float32))
+        return field.target_head.score(z, field.prototypes.get(field.task_index(task))).numpy()
+
+
+def test_wrapper_values_follow_the_torch_field_through_updates():
+    """The numpy snapshot gives the torch head's values, and is rebuilt after every field update."""
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, gradient_steps=5, batch_size=32)
+    policy = make_expert(env, noise=0.3, seed=0).act
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            if info["progress_ready"] and not (terminated or truncated):  # an episode's end updates the field
+                expected = _prototype_value(env.progress_field, obs[None], env.shaper.task)[0]
+                assert info["progress_value"] == pytest.approx(expected, abs=1e-4)
+    # the third episode read a snapshot taken after the second round of updates
+    assert env.progress_field.num_updates == 15 and env.shaper._field_snapshot.num_updates == 10
+
+
+def test_goal_env_wrapper_values_match_the_torch_field():
+    field = ProgressField(feature_dim=3, hidden_dim=64, seed=0, losses=("td", "step", "sub"))
+    field.add_trajectory(np.random.default_rng(0).normal(size=(12, 3)).astype(np.float32), success=True)
+    field.update(batch_size=16)
+    env = ProgressRewardWrapper(gym.make("FetchReach-v4", max_episode_steps=10), field, learn=False)
+    obs, info = env.reset(seed=0)
+    for _ in range(10):
+        obs, _, _, _, info = env.step(env.action_space.sample())
+        expected = field.value(obs["achieved_goal"][None], obs["desired_goal"][None], target=True)[0]
+        assert info["progress_value"] == pytest.approx(expected, abs=1e-4)

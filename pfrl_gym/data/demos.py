@@ -64,10 +64,7 @@ def default_dataset_id(env_id: str, noise: float = 0.0) -> str:
 
 def _recollect_hint(env_id: str | None) -> str:
     env_flag = f" --env {env_id}" if env_id else ""
-    return (
-        f"re-collect it with `pfrl-zoo collect{env_flag}` or "
-        "pfrl_gym.data.demos.collect_demos(..., overwrite=True)"
-    )
+    return f"re-collect it with `pfrl-zoo collect{env_flag}` or pfrl_gym.data.demos.collect_demos(..., overwrite=True)"
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -311,8 +308,7 @@ def collect_demos(
     try:
         if env.spec is None or env.spec.max_episode_steps is None:
             raise ValueError(
-                f"{env_id} has no episode horizon, so an expert episode might never end; "
-                "pass max_episode_steps=..."
+                f"{env_id} has no episode horizon, so an expert episode might never end; pass max_episode_steps=..."
             )
         episodes = []
         for i in range(n_episodes):
@@ -487,9 +483,7 @@ def load_demos(
             instruction = episode_metadata.get("instruction")
             trajectories.append(
                 Trajectory(
-                    observations=_flatten_batch(
-                        storage.observation_space, episode["observations"], num_steps + 1
-                    ),
+                    observations=_flatten_batch(storage.observation_space, episode["observations"], num_steps + 1),
                     actions=_flatten_batch(storage.action_space, episode["actions"], num_steps),
                     success=bool(episode_metadata["success"]),
                     task=str(episode_metadata["task"]),

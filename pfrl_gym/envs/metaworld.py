@@ -291,9 +291,7 @@ def touching_object(sawyer_env: Any, object_geom_id: int, pad_geom_ids: tuple[in
 
 def bind_fast_contact_check(sawyer_env: Any) -> None:
     """Make ``sawyer_env.touching_object`` :func:`touching_object` (this instance only; same results)."""
-    sawyer_env.touching_object = functools.partial(
-        touching_object, sawyer_env, pad_geom_ids=_pad_geom_ids(sawyer_env)
-    )
+    sawyer_env.touching_object = functools.partial(touching_object, sawyer_env, pad_geom_ids=_pad_geom_ids(sawyer_env))
 
 
 def _pad_geom_ids(sawyer_env: Any) -> tuple[int, int]:
@@ -352,9 +350,7 @@ class MetaWorldEnv(gym.Env):
         if reward_type not in ("dense", "sparse"):
             raise ValueError(f"reward_type must be 'dense' or 'sparse', got {reward_type!r}")
         if isinstance(benchmark_seed, bool) or not isinstance(benchmark_seed, (int, np.integer)):
-            raise ValueError(
-                f"benchmark_seed must be an int (the same for every env of a run), got {benchmark_seed!r}"
-            )
+            raise ValueError(f"benchmark_seed must be an int (the same for every env of a run), got {benchmark_seed!r}")
         if not 0 <= benchmark_seed < 2**32:
             raise ValueError(f"benchmark_seed must be in [0, 2**32), got {benchmark_seed}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -453,9 +449,7 @@ class MetaWorldExpert:
 
         base = env.unwrapped
         if not isinstance(base, (MetaWorldEnv, MetaWorldMultiTaskEnv)):
-            raise ValueError(
-                f"MetaWorldExpert needs a pfrl_gym MetaWorldEnv (pfrl_gym/MetaWorld-* ids), got {base}"
-            )
+            raise ValueError(f"MetaWorldExpert needs a pfrl_gym MetaWorldEnv (pfrl_gym/MetaWorld-* ids), got {base}")
         warnings.filterwarnings("ignore", message=_POLICY_GAIN_WARNING, category=UserWarning)
         self.env = base
         self._policies: dict[str, Any] = {}

@@ -69,7 +69,5 @@ class GoalPrototypes:
     def load_state_dict(self, state: dict) -> None:
         """Restore :meth:`state_dict`'s output (the random generator older checkpoints hold is not needed)."""
         self.embed_dim, self.momentum = int(state["embed_dim"]), float(state["momentum"])
-        self.vectors = {
-            int(k): v.to(self.device) for k, v in zip(state["tasks"], state["vectors"], strict=True)
-        }
+        self.vectors = {int(k): v.to(self.device) for k, v in zip(state["tasks"], state["vectors"], strict=True)}
         self.updates = {int(k): int(n) for k, n in zip(state["tasks"], state["updates"], strict=True)}

@@ -29,7 +29,11 @@ successful terminal embeddings); until one exists the advantage is 0 and
 
 The per-env bookkeeping lives in :class:`ProgressShaper`, shared by the
 ``gymnasium.Wrapper`` (one env) and the SB3 ``VecEnvWrapper`` form
-(:mod:`pfrl_gym.wrappers.progress_vec`), which evaluates the field once per batch.
+(:mod:`pfrl_gym.wrappers.progress_vec`), which evaluates the field once per batch. The
+one-env form reads the field through a numpy copy of its head
+(:mod:`pfrl_gym.progress.numpy_head`), rebuilt after each field update: at one row per
+step torch's per-operator cost exceeded a Meta-World physics step
+(``benchmarks/wrapper_overhead.md``).
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from gymnasium import spaces
 
 from pfrl_gym.data.trajectory import Trajectory
 from pfrl_gym.progress import ProgressField
+from pfrl_gym.progress.numpy_head import FieldSnapshot, supports_numpy
 from pfrl_gym.wrappers.success import read_success
 
 __all__ = ["ProgressRewardWrapper", "ProgressShaper", "MODES", "is_goal_space"]
@@ -129,6 +134,7 @@ class ProgressShaper:
         self.finished_episodes = 0
         self.steps = 0
         self.last_metrics: dict[str, float] = {}
+        self._field_snapshot: FieldSnapshot | None = None
 
     # ---------------------------------------------------------------- features
     def _default_features(self, obs: Any) -> np.ndarray:
@@ -156,20 +162,52 @@ class ProgressShaper:
         return self.field
 
     # ------------------------------------------------------------------ values
+    def _snapshot(self, field: ProgressField) -> FieldSnapshot | None:
+        """The numpy copy of a CPU field's target head for the one-env form, rebuilt after each field update.
+
+        ``None`` (use torch) for several envs, whose batched torch forward is cheaper per row, for a
+        field on an accelerator and for heads without a numpy form.
+        """
+        if self.n_envs != 1 or field.device.type != "cpu" or not supports_numpy(field.target_head):
+            return None
+        snapshot = self._field_snapshot
+        if snapshot is None or snapshot.field is not field or not snapshot.current():
+            snapshot = self._field_snapshot = FieldSnapshot(field)
+        return snapshot
+
     @torch.no_grad()
     def _values(self, states: np.ndarray, env_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``V_bar(o, g)`` for one state per listed env, and whether a goal exists for it."""
+        """``V_bar(o, g)`` for one state per listed env, and whether a goal exists for it.
+
+        The one-env form reads a CPU metric field through its numpy snapshot
+        (:mod:`pfrl_gym.progress.numpy_head`): the torch head's values to float32 rounding, without
+        torch's per-operator cost at one row per step.
+        """
         field = self._ensure_field(states.shape[1])
+        if states.shape[1] != field.feature_dim:
+            raise ValueError(
+                f"observations give {states.shape[1]} features but the progress field reads {field.feature_dim}; "
+                f"pass a field built with feature_dim={states.shape[1]} or a features= callable that matches it"
+            )
+        snapshot = self._snapshot(field)
         values = np.zeros(len(env_indices), dtype=np.float32)
         ready = np.zeros(len(env_indices), dtype=bool)
         if self.goal_env:
             goals = np.stack([self.goals[i] for i in env_indices])
-            values = field.value(states, goals, target=True)
+            if snapshot is None:
+                values = field.value(states, goals, target=True)
+            else:
+                embeddings = snapshot.embed(np.concatenate([states, goals]))
+                values = snapshot.value(embeddings[: len(states)], embeddings[len(states) :])
             return values.astype(np.float32), np.ones(len(env_indices), dtype=bool)
         if field.prototype_ready(self.task):
-            prototype = field.prototypes.get(field.task_index(self.task))
-            z = field.target_head.embed(torch.as_tensor(states, device=field.device))
-            values = field.target_head.score(z, prototype).cpu().numpy().astype(np.float32)
+            task_index = field.task_index(self.task)
+            if snapshot is None:
+                prototype = field.prototypes.get(task_index)
+                z = field.target_head.embed(torch.as_tensor(states, device=field.device))
+                values = field.target_head.score(z, prototype).cpu().numpy().astype(np.float32)
+            else:
+                values = snapshot.value(snapshot.embed(states), snapshot.prototype(task_index)).astype(np.float32)
             ready[:] = True
         return values, ready
 
@@ -180,7 +218,13 @@ class ProgressShaper:
         for obs, i, state in zip(observations, env_indices, states, strict=True):
             self.episodes[i] = [state]
             if self.goal_env:
-                self.goals[i] = np.asarray(self.goal_features(obs), np.float32).ravel()
+                goal = np.asarray(self.goal_features(obs), np.float32).ravel()
+                if not np.isfinite(goal).all():
+                    raise ValueError(
+                        f"the goal of env {int(i)} at reset contains NaN or inf; the env's desired_goal or the "
+                        "goal_features= callable produced it"
+                    )
+                self.goals[i] = goal
         self.values[env_indices], self.ready[env_indices] = self._values(states, env_indices)
         return [{"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])} for i in env_indices]
 

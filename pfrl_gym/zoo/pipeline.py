@@ -32,6 +32,7 @@ from pfrl_gym.zoo.train import TrainResult, env_setup, train
 
 __all__ = ["PipelineOptions", "StageResult", "run_pipeline"]
 
+
 @dataclass
 class PipelineOptions:
     """The flags of ``pfrl-zoo pipeline`` (defaults from the algorithms' configs for the env)."""

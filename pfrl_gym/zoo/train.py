@@ -58,9 +58,7 @@ def env_setup(spec: AlgoSpec, env_id: str, config: RunConfig) -> EnvSetup:
     """The env ``spec``'s policy acts in (chunked or raw), with the run's env kwargs."""
     if not spec.chunked:
         return EnvSetup(env_id, dict(config.env_kwargs))
-    return EnvSetup(
-        env_id, dict(config.env_kwargs), config.chunk_size, config.execute_steps, config.temporal_ensemble
-    )
+    return EnvSetup(env_id, dict(config.env_kwargs), config.chunk_size, config.execute_steps, config.temporal_ensemble)
 
 
 def _print(options: TrainOptions, message: str) -> None:
