@@ -292,3 +292,112 @@ def test_goal_env_wrapper_values_match_the_torch_field():
         obs, _, _, _, info = env.step(env.action_space.sample())
         expected = field.value(obs["achieved_goal"][None], obs["desired_goal"][None], target=True)[0]
         assert info["progress_value"] == pytest.approx(expected, abs=1e-4)
+
+
+def test_discounted_shaping_is_potential_based_identity(pretrained_field):
+    gamma = 0.9
+    env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode="add", gamma=gamma, learn=False)
+    rng = np.random.default_rng(2)
+    infos, shaped = run_episode(env, lambda _: rng.uniform(-1, 1, 2).astype(np.float32), seed=4)
+    env_rewards = np.array([i["env_reward"] for i in infos[1:]])
+    values = np.array([i["progress_value"] for i in infos])
+    steps = len(shaped)
+    discounts = gamma ** np.arange(steps)
+    # sum_t gamma^t (r_t + gamma V(s_{t+1}) - V(s_t) - 1)
+    #   = sum_t gamma^t r_t + gamma^T V(s_T) - V(s_0) - (1 - gamma^T) / (1 - gamma)
+    expected = discounts @ env_rewards + gamma**steps * values[-1] - values[0] - (1 - gamma**steps) / (1 - gamma)
+    assert discounts @ shaped == pytest.approx(expected, abs=1e-3)
+    with pytest.raises(ValueError, match="gamma"):
+        ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, gamma=0.0)
+
+
+@pytest.fixture(scope="module")
+def fetch_field() -> ProgressField:
+    env = gym.make("FetchReach-v4")
+    field = ProgressField(feature_dim=3, hidden_dim=64, seed=0, losses=("td", "step", "sub"))
+    rng = np.random.default_rng(0)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        goals = [obs["achieved_goal"]]
+        for _ in range(20):
+            obs, *_ = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+            goals.append(obs["achieved_goal"])
+        field.add_trajectory(np.array(goals, np.float32), success=True)
+    for _ in range(30):
+        field.update(batch_size=64)
+    return field
+
+
+def _fetch_transitions(env, steps: int):
+    obs, _ = env.reset(seed=0)
+    achieved, infos, rewards, goals = [], [], [], []
+    for _ in range(steps):
+        obs, reward, _, _, info = env.step(env.action_space.sample())
+        achieved.append(obs["achieved_goal"])
+        goals.append(obs["desired_goal"])
+        infos.append(info)
+        rewards.append(reward)
+    return np.array(achieved), np.array(goals), infos, np.array(rewards, np.float32)
+
+
+def test_relabelled_goal_reward_equals_a_fresh_evaluation(fetch_field):
+    gamma, scale = 0.95, 0.5
+    env = ProgressRewardWrapper(gym.make("FetchReach-v4"), fetch_field, gamma=gamma, scale=scale, learn=False)
+    env.action_space.seed(0)
+    achieved, goals, infos, step_rewards = _fetch_transitions(env, 12)
+    # the episode's own goal: compute_reward gives the reward the step gave
+    np.testing.assert_allclose(env.compute_reward(achieved, goals, infos), step_rewards, atol=1e-4)
+    # a relabelled goal: the env's reward for it plus scale * (-1 + gamma V(ag', g') - V(ag, g'))
+    new_goals = np.random.default_rng(1).normal(achieved, 0.05).astype(np.float32)
+    previous = np.stack([info["progress_achieved_goal"] for info in infos])
+    advantage = (
+        -1.0
+        + gamma * fetch_field.value(achieved, new_goals, target=True)
+        - fetch_field.value(previous, new_goals, target=True)
+    )
+    expected = env.unwrapped.compute_reward(achieved, new_goals, infos) + scale * advantage
+    np.testing.assert_allclose(env.compute_reward(achieved, new_goals, infos), expected, atol=1e-4)
+    assert env.compute_reward(achieved[3], new_goals[3], infos[3]) == pytest.approx(expected[3], abs=1e-4)
+    with pytest.raises(ValueError, match="copy_info_dict=True"):
+        env.compute_reward(achieved, new_goals, [{} for _ in infos])
+
+
+def test_vec_wrapper_compute_reward_matches_the_one_env_wrapper(fetch_field):
+    env = ProgressRewardWrapper(gym.make("FetchReach-v4"), fetch_field, gamma=0.98, learn=False)
+    env.action_space.seed(0)
+    achieved, goals, infos, _ = _fetch_transitions(env, 8)
+    venv = ProgressRewardVecWrapper(
+        DummyVecEnv([lambda: gym.make("FetchReach-v4")]), fetch_field, gamma=0.98, learn=False
+    )
+    shuffled = goals[::-1].copy()
+    (vec_rewards,) = venv.env_method("compute_reward", achieved, shuffled, infos, indices=[0])
+    np.testing.assert_allclose(vec_rewards, env.compute_reward(achieved, shuffled, infos), atol=1e-5)
+    assert venv.env_method("get_wrapper_attr", "spec")[0].id == "FetchReach-v4"
+
+
+def test_sac_with_her_replay_buffer_trains_on_the_wrapped_fetch_reach(monkeypatch):
+    from stable_baselines3 import SAC
+    from stable_baselines3.her import HerReplayBuffer
+
+    from pfrl_gym.wrappers.progress_reward import ProgressShaper
+
+    calls = []
+    relabel = ProgressShaper.relabelled_rewards
+    monkeypatch.setattr(
+        ProgressShaper, "relabelled_rewards", lambda self, *args: calls.append(len(args[0])) or relabel(self, *args)
+    )
+    env = ProgressRewardWrapper(
+        gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gamma=0.99, gradient_steps=5, batch_size=32
+    )
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future", copy_info_dict=True),
+        learning_starts=100,
+        batch_size=32,
+        seed=0,
+        device="cpu",
+    )
+    model.learn(300)
+    assert env.progress_field.num_updates > 0 and calls and all(n > 0 for n in calls)

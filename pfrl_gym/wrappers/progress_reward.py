@@ -10,13 +10,22 @@ becomes: ``"add"`` gives ``r + scale * A_t``, ``"replace"`` gives ``scale * A_t`
 ``"info"`` leaves ``r`` alone (the env reward is kept in ``info["env_reward"]``
 whenever it changes).
 
-Shaping. ``r + (V(s') - V(s)) - 1`` is potential-based shaping (Ng, Harada & Russell
-1999) with potential ``V`` plus a constant step cost: over an episode the added terms
-telescope to ``V(s_T) - V(s_0) - T``, so for gamma = 1 episodic tasks the ``V`` part
-does not change which policy is optimal, and the ``-1`` per step is the step cost
-that makes ``V`` count steps to the goal (it favours shorter episodes, as
-"reach the goal" already does). ``tests/test_progress_reward.py`` checks the
-identity numerically.
+Shaping. ``r + (gamma V(s') - V(s)) - 1`` is potential-based shaping (Ng, Harada & Russell
+1999) with potential ``V`` plus a constant step cost. Over an episode the discounted added
+terms telescope: ``sum_t gamma^t (gamma V(s_{t+1}) - V(s_t) - 1) = gamma^T V(s_T) - V(s_0) -
+(1 - gamma^T) / (1 - gamma)`` (``V(s_T) - V(s_0) - T`` at the default ``gamma = 1``, eq.
+progress_advantage). The ``V`` part therefore does not change which policy is optimal for a
+learner that discounts with the same ``gamma`` (pass the learner's, e.g. SAC's 0.99); the
+``-1`` per step is the step cost that makes ``V`` count steps to the goal (it favours shorter
+episodes, as "reach the goal" already does). ``tests/test_progress_reward.py`` checks both
+identities numerically.
+
+Hindsight replay. For a goal env the wrapper also has ``compute_reward(achieved_goal,
+desired_goal, info)``, the env's own reward shaped for any goal, so SB3's ``HerReplayBuffer``
+gives a relabelled transition the progress term of its new goal: ``gamma V(ag', g') -
+V(ag, g') - 1``. The achieved goal before the step, ``ag``, is read from
+``info["progress_achieved_goal"]``, which every step adds; the buffer must keep the infos
+(``replay_buffer_kwargs=dict(copy_info_dict=True)``), else ``compute_reward`` says so.
 
 Goals. For a gymnasium-robotics ``GoalEnv`` (dict observations with
 ``achieved_goal``/``desired_goal``) state features come from ``achieved_goal`` and
@@ -72,6 +81,8 @@ class ProgressShaper:
         one from the first observation (``field_kwargs`` passed on).
     :param mode: ``"add"``, ``"replace"`` or ``"info"``.
     :param scale: multiplier of the advantage in the reward.
+    :param gamma: discount of the potential, ``A = -1 + gamma V(s') - V(s)``; pass the learner's
+        discount for potential-based shaping under it (1: the paper's undiscounted form).
     :param learn: store finished episodes and update the field; ``False`` freezes it.
     :param features: ``obs -> vector`` for the state features; default: flatten the
         observation (``achieved_goal`` for goal envs).
@@ -95,6 +106,7 @@ class ProgressShaper:
         scale: float = 1.0,
         learn: bool = True,
         features: Features | None = None,
+        gamma: float = 1.0,
         goal_features: Features | None = None,
         success_key: str | None = None,
         task: int | str = 0,
@@ -114,7 +126,9 @@ class ProgressShaper:
         self.observation_space = observation_space
         self.n_envs = n_envs
         self.field = progress_field
-        self.mode, self.scale, self.learn = mode, float(scale), learn
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        self.mode, self.scale, self.learn, self.gamma = mode, float(scale), learn, float(gamma)
         self.features = features or self._default_features
         self.goal_features = goal_features or (lambda obs: np.asarray(obs["desired_goal"], np.float32))
         self.success_key = success_key
@@ -245,14 +259,12 @@ class ProgressShaper:
         states = self._state_features(next_observations, env_indices)
         next_values, next_ready = self._values(states, env_indices)
         ready = self.ready & next_ready
-        advantages = np.where(ready, -1.0 + next_values - self.values, 0.0).astype(np.float32)
+        advantages = np.where(ready, self._advantage(self.values, next_values), 0.0).astype(np.float32)
         rewards = np.asarray(rewards, dtype=np.float32)
-        shaped = {
-            "add": rewards + self.scale * advantages,
-            "replace": self.scale * advantages,
-            "info": rewards,
-        }[self.mode]
+        shaped = self._shape(rewards, advantages)
         for i, info in enumerate(infos):
+            if self.goal_env and self.features == self._default_features:
+                info["progress_achieved_goal"] = self.episodes[i][-1]
             self.episodes[i].append(states[i])
             info["progress_advantage"] = float(advantages[i])
             info["progress_value"] = float(next_values[i])
@@ -264,6 +276,59 @@ class ProgressShaper:
         for i in np.flatnonzero(dones):
             self._finish_episode(i, successes[i])
         return shaped
+
+    def _advantage(self, values: np.ndarray, next_values: np.ndarray) -> np.ndarray:
+        """``A = -1 + gamma V(s') - V(s)`` (eq. progress_advantage for one step, discounted potential)."""
+        return -1.0 + self.gamma * next_values - values
+
+    def _shape(self, rewards: np.ndarray, advantages: np.ndarray) -> np.ndarray:
+        """The reward ``mode`` gives: ``r + scale A``, ``scale A`` or ``r``."""
+        if self.mode == "add":
+            return rewards + self.scale * advantages
+        if self.mode == "replace":
+            return self.scale * advantages
+        return rewards
+
+    @torch.no_grad()
+    def relabelled_rewards(
+        self,
+        achieved_goal: np.ndarray,
+        desired_goal: np.ndarray,
+        infos: Any,
+        env_compute_reward: Callable[[np.ndarray, np.ndarray, Any], Any],
+    ) -> np.ndarray:
+        """Shaped rewards of goal-env transitions for a (relabelled) ``desired_goal``.
+
+        ``achieved_goal`` is the goal reached by each step (``ag'``) and ``env_compute_reward``
+        the env's own ``compute_reward``; the achieved goal before the step comes from each
+        info's ``progress_achieved_goal``. The value is read from the current field, so it is
+        what a fresh evaluation of that transition gives now.
+        """
+        if not self.goal_env:
+            raise TypeError("compute_reward is defined for goal envs (achieved_goal / desired_goal observations) only")
+        if self.features != self._default_features:
+            raise ValueError(
+                "compute_reward needs the default goal-env features (the achieved goal); a custom features= "
+                "callable cannot be applied to HER's relabelled goals"
+            )
+        achieved = np.asarray(achieved_goal, np.float32).reshape(-1, self.observation_space["achieved_goal"].shape[0])
+        desired = np.asarray(desired_goal, np.float32).reshape(achieved.shape)
+        infos = [infos] if isinstance(infos, dict) else list(infos)
+        missing = [i for i, info in enumerate(infos) if "progress_achieved_goal" not in info]
+        if missing or len(infos) != len(achieved):
+            raise ValueError(
+                f"compute_reward got {len(achieved)} transitions and {len(infos)} infos, {len(missing)} of them "
+                "without 'progress_achieved_goal' (the achieved goal before the step, which every wrapped step "
+                "adds); with SB3's HerReplayBuffer pass replay_buffer_kwargs=dict(copy_info_dict=True) to keep them"
+            )
+        one = np.ndim(achieved_goal) == 1
+        env_rewards = env_compute_reward(achieved_goal, desired_goal, infos[0] if one else infos)
+        previous = np.stack([np.asarray(info["progress_achieved_goal"], np.float32) for info in infos])
+        field = self._ensure_field(achieved.shape[1])
+        values = field.value(previous, desired, target=True)
+        next_values = field.value(achieved, desired, target=True)
+        advantages = self._advantage(values, next_values).astype(np.float32)
+        return self._shape(np.asarray(env_rewards, np.float32).reshape(-1), advantages)
 
     def _finish_episode(self, env_index: int, success: bool) -> None:
         observations = np.stack(self.episodes[env_index])
@@ -328,6 +393,17 @@ class ProgressRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, info = self.env.reset(seed=seed, options=options)
         info = {**info, **self.shaper.on_reset([obs], np.array([0]))[0]}
         return obs, info
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray | float:
+        """The env's ``compute_reward`` shaped for ``desired_goal`` (hindsight replay; module docstring).
+
+        Batched like gymnasium-robotics' (``(N, goal_dim)`` goals and ``N`` infos, as SB3's
+        ``HerReplayBuffer`` calls it) or one transition (``(goal_dim,)`` goals and one info dict).
+        """
+        shaped = self.shaper.relabelled_rewards(
+            achieved_goal, desired_goal, info, lambda *args: self.env.unwrapped.compute_reward(*args)
+        )
+        return float(shaped[0]) if np.ndim(achieved_goal) == 1 else shaped
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)

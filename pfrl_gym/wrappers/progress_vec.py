@@ -70,6 +70,22 @@ class ProgressRewardVecWrapper(VecEnvWrapper):
             self.shaper.on_reset([self._split(obs)[i] for i in finished], finished)
         return obs, shaped, dones, infos
 
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        """``compute_reward`` is shaped (hindsight replay, as the one-env wrapper's); other methods pass through."""
+        if method_name != "compute_reward":
+            return self.venv.env_method(method_name, *method_args, indices=indices, **method_kwargs)
+        achieved_goal, desired_goal, infos = method_args
+        targets = range(self.num_envs) if indices is None else [indices] if isinstance(indices, int) else indices
+        return [
+            self.shaper.relabelled_rewards(
+                achieved_goal,
+                desired_goal,
+                infos,
+                lambda *args, i=i: self.venv.env_method("compute_reward", *args, indices=[i])[0],
+            )
+            for i in targets
+        ]
+
     def _split(self, obs: VecEnvObs) -> list[Any]:
         """Per-env observations from a batched (array or dict of arrays) VecEnv observation."""
         if isinstance(obs, dict):
