@@ -12,6 +12,10 @@ it) along chosen episodes, in action chunks: the picture the paper uses to show 
 (a rise at the learned pace towards 0 at the goal), stalls (flat stretches) and recovery.
 The goal is the episode's own terminal for successes and the task prototype for failures
 (eq. progress_advantage). The dashed line of a success is the calibrated ideal ``-d(t, g)``.
+
+``goal_value_grid`` / ``plot_goal_value_maps`` draw ``V_bar(ag, g)`` over achieved-goal space
+for one goal (a maze's floor, with its walls): how far the field thinks each place is from the
+goal (``benchmarks/bench_goal_envs.py`` draws them at points of SAC training).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import numpy as np  # noqa: E402
 
 from pfrl_gym.data.demos import load_demos  # noqa: E402
 from pfrl_gym.data.trajectory import Trajectory  # noqa: E402
+from pfrl_gym.progress import ProgressField  # noqa: E402
 from pfrl_gym.wrappers.instruction import flatten_observations  # noqa: E402
 from pfrl_gym.wrappers.success import read_success  # noqa: E402
 from pfrl_gym.zoo.algos import get_algo  # noqa: E402
@@ -37,7 +42,15 @@ from pfrl_gym.zoo.errors import ZooError  # noqa: E402
 from pfrl_gym.zoo.evaluation import load_evaluations  # noqa: E402
 from pfrl_gym.zoo.runs import Run  # noqa: E402
 
-__all__ = ["curve", "plot_curves", "plot_value", "rollout_episode", "value_episodes"]
+__all__ = [
+    "curve",
+    "goal_value_grid",
+    "plot_curves",
+    "plot_goal_value_maps",
+    "plot_value",
+    "rollout_episode",
+    "value_episodes",
+]
 
 _EVAL_KEYS = {"eval/success_rate": "successes", "eval/mean_reward": "results", "eval/mean_ep_length": "ep_lengths"}
 _MONITOR_KEY = "train/episode_reward"
@@ -227,4 +240,47 @@ def plot_value(
     axes.set_title(f"Progress Field of {run.options.algo} on {run.options.env_id}")
     axes.grid(alpha=0.3)
     axes.legend(fontsize=8)
+    return _save(figure, output)
+
+
+def goal_value_grid(
+    field: ProgressField, goal: np.ndarray, low: Sequence[float], high: Sequence[float], resolution: int = 60
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``V_bar(ag, g)`` (eq. progress_value, target head) over a grid of achieved goals for one goal.
+
+    The grid spans the first two coordinates from ``low`` to ``high``; any further coordinate
+    is held at the goal's. Returns ``(xs, ys, values)`` with ``values[j, i]`` at ``(xs[i], ys[j])``.
+    """
+    goal = np.asarray(goal, np.float32).ravel()
+    xs = np.linspace(low[0], high[0], resolution, dtype=np.float32)
+    ys = np.linspace(low[1], high[1], resolution, dtype=np.float32)
+    points = np.repeat(goal[None], resolution * resolution, axis=0)
+    points[:, 0], points[:, 1] = (a.ravel() for a in np.meshgrid(xs, ys))
+    return xs, ys, field.value(points, goal, target=True).reshape(resolution, resolution)
+
+
+def plot_goal_value_maps(
+    maps: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]],
+    goal: np.ndarray,
+    output: str | os.PathLike,
+    walls: Sequence[tuple[float, float, float, float]] = (),
+    title: str = "",
+) -> Path:
+    """Heat maps of :func:`goal_value_grid` outputs side by side (``(label, xs, ys, values)`` each), as a PNG.
+
+    ``walls`` are ``(x_min, y_min, width, height)`` rectangles drawn over the maps (a maze's
+    blocked cells); the goal is marked with a star. A field that learned the task shows values
+    that fall with the distance *around* the walls, not through them.
+    """
+    figure, axes = plt.subplots(1, len(maps), figsize=(4.2 * len(maps), 3.8), squeeze=False)
+    for axis, (label, xs, ys, values) in zip(axes[0], maps, strict=True):
+        image = axis.pcolormesh(xs, ys, values, shading="auto", cmap="viridis")
+        for x, y, width, height in walls:
+            axis.add_patch(plt.Rectangle((x, y), width, height, color="0.25", alpha=0.85))
+        axis.plot(goal[0], goal[1], marker="*", markersize=14, color="red")
+        axis.set_title(label, fontsize=9)
+        axis.set_aspect("equal")
+        figure.colorbar(image, ax=axis, fraction=0.046)
+    if title:
+        figure.suptitle(title, fontsize=10)
     return _save(figure, output)
