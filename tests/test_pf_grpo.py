@@ -460,3 +460,31 @@ def test_failure_credit_gives_all_fail_groups_a_signal(weak_bc):
     g = int(np.flatnonzero(all_failed)[0])
     group = [advantages[j][0] for j, e in enumerate(episodes) if e.group == g]
     assert np.ptp(group) > 0  # binary GRPO gives this group zeros
+
+
+def test_dense_progress_is_the_change_of_the_chunk_reward():
+    from pfrl_gym.algos.pf_grpo import dense_progress
+
+    progress = dense_progress([_episode([1.0, 3.0, 2.0, 6.0], True), _episode([5.0, 4.0], False)])
+    np.testing.assert_allclose(progress[0], [0.0, 2.0, -1.0, 4.0])
+    np.testing.assert_allclose(progress[1], [0.0, -1.0])
+    with pytest.raises(ValueError, match="sparse"):
+        dense_progress([_episode(np.zeros(4), False), _episode(np.ones(3), False)])
+    with pytest.raises(ValueError, match="env rewards"):
+        dense_progress([dataclasses.replace(_episode([1.0, 2.0], True), rewards=None)])
+
+
+def test_dense_progress_source_replaces_the_field_term(weak_bc):
+    from pfrl_gym.algos.pf_grpo import dense_progress, shape_progress_advantages
+
+    model = quick_model(weak_bc, progress_source="dense", progress_scaling="std", lambda_prog=0.5)
+    model.warm_up_field(20, 64, model._encoder())
+    episodes, stats, advantages, metrics = model.collect_and_score()
+    groups = [e.group for e in episodes]
+    oracle = shape_progress_advantages(dense_progress(episodes), groups, "none", "std")
+    group_advantage = grpo_advantages(stats.successes).reshape(-1)
+    for j in range(len(episodes)):
+        np.testing.assert_allclose(advantages[j], group_advantage[j] + 0.5 * oracle[j], atol=1e-5)
+    assert np.concatenate(oracle).std() == pytest.approx(1.0, abs=1e-3)
+    with pytest.raises(ValueError, match="progress_source"):
+        quick_model(weak_bc, progress_source="reward")

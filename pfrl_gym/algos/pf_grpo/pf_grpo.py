@@ -35,8 +35,10 @@ __all__ = [
     "PROGRESS_GROUPS",
     "PROGRESS_BASELINES",
     "PROGRESS_SCALINGS",
+    "PROGRESS_SOURCES",
     "PFGRPO",
     "clipped_surrogate",
+    "dense_progress",
     "dense_reward_agreement",
     "graded_rewards",
     "grpo_advantages",
@@ -56,6 +58,10 @@ LOSS_AGGREGATIONS = ("chunk", "episode")
 #: terminal embedding of the successes in its own group (same start; the prototype where the group has
 #: none), or no goal at all (failures get ``A_prog = 0``: the progress term refines successes only)
 FAILURE_GOALS = ("prototype", "group", "none")
+#: where the per-chunk progress term comes from: the Progress Field (eq. progress_advantage, the method),
+#: or the change of the env's own dense reward over each chunk (:func:`dense_progress`), a privileged
+#: oracle that says what a per-chunk progress term can add where the shaping is a good one
+PROGRESS_SOURCES = ("field", "dense")
 #: the groups whose rollouts get ``A_prog``: all of them (the paper), or only those where ``A_GRPO``
 #: is 0 because every rollout succeeded or every one failed (the progress term fills GRPO's silence)
 PROGRESS_GROUPS = ("all", "uniform")
@@ -90,6 +96,30 @@ def graded_rewards(successes: np.ndarray, values: Sequence[np.ndarray | None], f
         covered = (float(np.max(trajectory_values)) - start) / max(-start, 1e-6)
         flat[j] = failure_credit * float(np.clip(covered, 0.0, 1.0))
     return rewards
+
+
+def dense_progress(episodes: Sequence[GroupEpisode]) -> list[np.ndarray]:
+    """The oracle progress term: how much each chunk raised the env's dense reward.
+
+    Meta-World's dense reward is a level of task progress (a function of the state), so the chunk
+    reward ``r_t`` (which ends at ``o_{t+1}``) minus ``r_{t-1}`` is the env's own verdict on chunk
+    ``t``, the quantity ``A_prog + 1 = V_bar(o_{t+1}) - V_bar(o_t)`` estimates (0 for the first
+    chunk, whose start level is not observed). Privileged information: a diagnostic upper
+    reference for the Progress Field, not the method. Its units are the env's, so use it with
+    ``progress_scaling="std"``.
+    """
+    progress = []
+    for episode in episodes:
+        if episode.rewards is None:
+            raise ValueError("progress_source='dense' needs the rollouts' env rewards; this group env records none")
+        rewards = np.asarray(episode.rewards, dtype=np.float64)
+        progress.append(np.diff(rewards, prepend=rewards[:1]))
+    if not any(np.ptp(np.asarray(e.rewards)) > 0 for e in episodes):
+        raise ValueError(
+            "progress_source='dense' got rollouts whose env reward never changes (a sparse reward): the "
+            "oracle needs an env with a dense, shaped reward such as Meta-World's"
+        )
+    return progress
 
 
 def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -227,6 +257,8 @@ class PFGRPO(IterationLearner):
         ``k > 1``: the per-chunk n-step form of :func:`~pfrl_gym.progress.advantages_from_values`).
     :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
         (``"all"``: the paper).
+    :param progress_source: one of :data:`PROGRESS_SOURCES`: the field (the method) or the env's dense
+        reward (:func:`dense_progress`, an oracle diagnostic; pair it with ``progress_scaling="std"``).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
@@ -276,6 +308,7 @@ class PFGRPO(IterationLearner):
         progress_clip: float | None = None,
         failure_goal: str = "prototype",
         progress_groups: str = "all",
+        progress_source: str = "field",
         progress_horizon: int = 1,
         failure_credit: float = 0.0,
         loss_aggregation: str = "chunk",
@@ -323,7 +356,10 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"progress_groups must be one of {PROGRESS_GROUPS}, got {progress_groups!r}")
         if progress_horizon < 1:
             raise ValueError(f"progress_horizon must be a positive number of chunks, got {progress_horizon!r}")
+        if progress_source not in PROGRESS_SOURCES:
+            raise ValueError(f"progress_source must be one of {PROGRESS_SOURCES}, got {progress_source!r}")
         self.failure_goal, self.progress_groups = failure_goal, progress_groups
+        self.progress_source = progress_source
         self.progress_horizon = int(progress_horizon)
         graded_rewards(np.zeros((0, 1), dtype=bool), [], failure_credit)  # checks the range
         self.failure_credit = float(failure_credit)
@@ -472,8 +508,11 @@ class PFGRPO(IterationLearner):
                 groups = [e.group for e in episodes] if self.failure_goal == "group" else None
                 values = self.progress_field.trajectory_values(scored, score_encoder, groups)
                 if self.lambda_prog:
-                    steps = [e.num_steps for e in episodes]
-                    raw = advantages_from_values(values, steps, stride=1, horizon=self.progress_horizon)
+                    if self.progress_source == "dense":
+                        raw = dense_progress(episodes)
+                    else:
+                        steps = [e.num_steps for e in episodes]
+                        raw = advantages_from_values(values, steps, stride=1, horizon=self.progress_horizon)
                     if self.failure_goal == "none":
                         raw = [a if e.success else np.zeros_like(a) for a, e in zip(raw, episodes, strict=True)]
                     metrics.update(_statistics("progress/raw_advantage", raw))
