@@ -35,28 +35,72 @@ def without_time(table: list[dict[str, str]]) -> list[dict[str, str]]:
     return [{k: v for k, v in row.items() if not k.startswith("time/") or k == "time/total_timesteps"} for row in table]
 
 
-def start_and_kill(args: list[str], cwd: Path, run: Path, at_least: int, timeout: float = 120) -> int:
-    """Start ``train ARGS``; SIGKILL it once a complete checkpoint of >= ``at_least`` steps exists."""
+def start_and_signal(
+    args: list[str],
+    cwd: Path,
+    run: Path,
+    at_least: int,
+    before_signal=None,
+    sig: int = signal.SIGKILL,
+    timeout: float = 120,
+) -> tuple[int, subprocess.Popen]:
+    """Start ``train ARGS``; send ``sig`` once a complete checkpoint of >= ``at_least`` steps exists.
+
+    ``before_signal(process)`` runs just before the signal. Returns the checkpoint's steps and the
+    process (already signalled; the caller waits for it).
+    """
     process = subprocess.Popen(
         [sys.executable, "-m", "pfrl_gym.zoo.cli", "train", *args],
-        cwd=cwd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
+    deadline = time.monotonic() + timeout
+    while True:
+        done = [c.num_timesteps for c in complete_checkpoints(run)] if run.is_dir() else []
+        if done and max(done) >= at_least:
+            if before_signal is not None:
+                before_signal(process)
+            os.kill(process.pid, sig)
+            return max(done), process
+        if process.poll() is not None:
+            raise AssertionError(f"the run ended before a checkpoint at {at_least}:\n{process.stderr.read()}")
+        if time.monotonic() > deadline:
+            process.kill()
+            process.wait()
+            raise AssertionError("no checkpoint appeared")
+        time.sleep(0.02)
+
+
+def start_and_kill(args: list[str], cwd: Path, run: Path, at_least: int, timeout: float = 120) -> int:
+    """Start ``train ARGS``; SIGKILL it once a complete checkpoint of >= ``at_least`` steps exists."""
+    steps, process = start_and_signal(args, cwd, run, at_least, timeout=timeout)
+    process.communicate()
+    return steps
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below ``pid`` (its children, theirs, ...), read from /proc."""
+    parents: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            parents.setdefault(ppid, []).append(int(entry.name))
+    found, frontier = set(), [pid]
+    while frontier:
+        children = parents.get(frontier.pop(), [])
+        found.update(children)
+        frontier += children
+    return found
+
+
+def alive(pid: int) -> bool:
     try:
-        deadline = time.monotonic() + timeout
-        while True:
-            done = [c.num_timesteps for c in complete_checkpoints(run)] if run.is_dir() else []
-            if done and max(done) >= at_least:
-                os.kill(process.pid, signal.SIGKILL)
-                return max(done)
-            if process.poll() is not None:
-                raise AssertionError(f"the run ended before a checkpoint at {at_least}:\n{process.stderr.read()}")
-            if time.monotonic() > deadline:
-                raise AssertionError("no checkpoint appeared")
-            time.sleep(0.02)
-    finally:
-        process.kill()
-        process.wait()
-        process.stderr.close()
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
 
 
 @pytest.fixture(scope="module")
@@ -209,3 +253,28 @@ def test_a_write_killed_midway_leaves_the_previous_file_whole(tmp_path):
         replace_atomically(interrupted, path)
     with np.load(path) as data:  # still the complete earlier history
         np.testing.assert_array_equal(data["timesteps"], np.arange(3))
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process tree from /proc")
+def test_ctrl_c_with_rollout_workers_saves_the_model_keeps_the_checkpoints_and_leaves_no_process(tmp_path):
+    from pfrl_gym.algos.pf_grpo import PFGRPO
+
+    run = tmp_path / "logs" / "pf_grpo" / f"{ENV_NAME}_1"
+    workers: set[int] = set()
+    steps, process = start_and_signal(
+        [*GRPO_ARGS, "--workers", "2", "-n", "40000", *GRPO_PARAMS], tmp_path, run, at_least=800,
+        before_signal=lambda p: workers.update(descendants(p.pid)), sig=signal.SIGINT,
+    )  # fmt: skip
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 0, stderr
+    assert "interrupted at" in stdout and "saved" in stdout
+    assert len(workers) >= 2  # the two rollout workers (and the forkserver) were running
+    deadline = time.monotonic() + 10
+    while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in workers if alive(pid)]
+    checkpoints = complete_checkpoints(run)
+    assert checkpoints and max(c.num_timesteps for c in checkpoints) >= steps
+    for path in [run / f"{ENV_NAME}.zip", *(c.model_path for c in checkpoints)]:
+        assert PFGRPO.load(path, device="cpu").num_timesteps >= 800
+    assert not (run / LOCK_FILE).exists() and not (run / FAILED_FILE).exists()
