@@ -13,6 +13,10 @@ except ``learning_starts``: one full episode (at least 100 steps), which HER nee
 - ``sac_her_progress``: both; HER's relabelled transitions get the progress term of their new
   goal through the wrapper's ``compute_reward`` (``copy_info_dict=True``).
 
+Variant arms (``--arms``): ``sac_progress_terminal`` and ``sac_her_progress_terminal``, the progress
+arms with the field's eq. pf_step exact for the hindsight successes (``success_targets="terminal"``,
+the paper's calibration and the wrapper's default before it became ``"upper"``).
+
 Each run evaluates the deterministic policy on ``--eval-episodes`` fresh episodes (reset seeds
 10_000 + i, the same for every arm) at ``--curve-points`` points; success is the env's
 ``success`` / ``is_success`` at the episode's end. Wall time is the training time without the
@@ -41,6 +45,7 @@ ENV_STEPS = {  # default budgets per env
     "FetchPush-v4": 200_000,
 }
 ARMS = ("sac", "sac_progress", "sac_her", "sac_her_progress")
+VARIANT_ARMS = ("sac_progress_terminal", "sac_her_progress_terminal")
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
 
@@ -93,9 +98,10 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     folder = RUNS / env_id / arm / f"seed{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     env = make_env(env_id)
-    progress = arm.endswith("progress")
+    progress = "progress" in arm
     if progress:
-        env = ProgressRewardWrapper(env, mode="add", gamma=0.99)
+        field_kwargs = {"success_targets": "terminal"} if arm.endswith("_terminal") else {}
+        env = ProgressRewardWrapper(env, mode="add", gamma=0.99, field_kwargs=field_kwargs)
     kwargs = {}
     if "her" in arm:
         kwargs = dict(
@@ -138,6 +144,7 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
             maps, goal, folder / "value_map.png", maze_walls(probe), f"V(ag, g) of {arm} on {env_id}, seed {seed}"
         )
     result = {
+        "field_config": dict(vars(env.progress_field.config)) if progress else None,
         "env": env_id,
         "arm": arm,
         "seed": seed,
@@ -244,7 +251,7 @@ Learning curves (success at the evaluation points):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--envs", nargs="+", default=list(ENV_STEPS))
-    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
+    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS + VARIANT_ARMS)
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--steps", type=int, default=None, help="env steps per run (default: per env, ENV_STEPS)")
     parser.add_argument("--curve-points", type=int, default=10)

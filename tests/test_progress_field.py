@@ -1,6 +1,7 @@
 """The Progress Field's claims on PointReach demos, persistence and input checks."""
 
 import ast
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -177,6 +178,28 @@ def test_failure_targets_leave_failures_out_of_the_own_terminal_terms(point_reac
     assert ProgressField.load(tmp_path / "field.pt").config.failure_targets == "upper"
     with pytest.raises(ValueError, match="failure_targets must be one of"):
         ProgressField(feature_dim=4, failure_targets="ignore")
+
+
+def test_success_targets_upper_bounds_the_step_count_of_successes(point_reach_demos, tmp_path):
+    success = point_reach_demos[0]
+    fields = {}
+    for targets in ("terminal", "upper"):
+        fields[targets] = ProgressField(feature_dim=4, success_targets=targets, **SMALL)
+        fields[targets].add(success)
+    batch = fields["terminal"].sample(32)
+    metrics = {targets: field.update(batch=batch) for targets, field in fields.items()}  # same init, same batch
+    assert metrics["terminal"]["step_loss"] > 0.0
+    assert metrics["upper"]["step_loss"] < metrics["terminal"]["step_loss"]
+    assert metrics["upper"]["td_loss"] == metrics["terminal"]["td_loss"]
+    # the same batch as a failure under failure_targets "upper" gives the same one-sided step loss
+    failed = ProgressField(feature_dim=4, failure_targets="upper", **SMALL)
+    failed.add(Trajectory(success.observations, False, success.task))
+    as_failure = failed.update(batch=dataclasses.replace(batch, success=np.zeros_like(batch.success)))
+    assert as_failure["step_loss"] == pytest.approx(metrics["upper"]["step_loss"], rel=1e-6)
+    fields["upper"].save(tmp_path / "field.pt")
+    assert ProgressField.load(tmp_path / "field.pt").config.success_targets == "upper"
+    with pytest.raises(ValueError, match="success_targets must be one of"):
+        ProgressField(feature_dim=4, success_targets="none")
 
 
 def test_save_load_round_trip_is_bit_exact(trained_field, point_reach_demos, tmp_path):

@@ -12,6 +12,7 @@ from pfrl_gym.progress.field import (
     ABLATIONS,
     FAILURE_TARGETS,
     LOSS_TERMS,
+    SUCCESS_TARGETS,
     ProgressField,
     ProgressFieldConfig,
     advantages_from_values,
@@ -23,6 +24,7 @@ from pfrl_gym.progress.prototypes import GoalPrototypes
 __all__ = [
     "ABLATIONS",
     "FAILURE_TARGETS",
+    "SUCCESS_TARGETS",
     "LOSS_TERMS",
     "DirectScalarHead",
     "GoalPrototypes",

@@ -80,6 +80,11 @@ HEADS = {"field": ProgressFieldHead, "scalar": DirectScalarHead, "readout": MLPR
 #: terminal is at most ``d`` chunks away; a shorter way may exist, e.g. when it stalled); ``"none"`` no
 #: TD, step or subgoal term for failures (they enter the field only as contrastive negatives)
 FAILURE_TARGETS = ("terminal", "upper", "none")
+#: what a SUCCESSFUL trajectory's eq. pf_step asks: ``"terminal"`` the exact count of chunks to its own
+#: terminal (the paper: a demonstration's pace is the calibrated one); ``"upper"`` that count as an upper
+#: bound on the distance, ``L = relu(-V - d)^2``, for data whose successes are hindsight relabels of
+#: wandering episodes (a goal env's "reached where it ended"), where a shorter way usually exists
+SUCCESS_TARGETS = ("terminal", "upper")
 
 
 @dataclass
@@ -104,6 +109,7 @@ class ProgressFieldConfig:
     observation_dim: int | None = None
     action_dim: int = 0
     failure_targets: str = "terminal"
+    success_targets: str = "terminal"
     seed: int = 0
 
 
@@ -133,6 +139,8 @@ class ProgressField:
     :param action_dim: store actions of this size with every step (0: none), for imitation from the buffer.
     :param failure_targets: how failed trajectories train toward their own terminal, one of
         :data:`FAILURE_TARGETS` (``"terminal"``: the paper).
+    :param success_targets: whether eq. pf_step is exact or an upper bound for successes, one of
+        :data:`SUCCESS_TARGETS` (``"terminal"``: the paper).
     :param device: torch device of the head.
     :param seed: seeds the head initialisation and tuple sampling.
     """
@@ -157,6 +165,7 @@ class ProgressField:
         observation_dim: int | None = None,
         action_dim: int = 0,
         failure_targets: str = "terminal",
+        success_targets: str = "terminal",
         device: torch.device | str = "cpu",
         seed: int = 0,
     ):
@@ -169,6 +178,8 @@ class ProgressField:
         if not 0.0 < expectile < 1.0:
             raise ValueError(f"expectile must be in (0, 1), got {expectile}")
         _check_failure_targets(failure_targets)
+        if success_targets not in SUCCESS_TARGETS:
+            raise ValueError(f"success_targets must be one of {SUCCESS_TARGETS}, got {success_targets!r}")
         supports_contrastive = HEADS[head].supports_contrastive
         self.config = ProgressFieldConfig(
             feature_dim=int(feature_dim),
@@ -189,6 +200,7 @@ class ProgressField:
             observation_dim=observation_dim,
             action_dim=action_dim,
             failure_targets=failure_targets,
+            success_targets=success_targets,
             seed=seed,
         )
         self.device = torch.device(device)
@@ -364,7 +376,11 @@ class ProgressField:
         success = torch.as_tensor(batch.success, device=device)
         # samples whose own-terminal TD / step terms count (all, or successes only: FAILURE_TARGETS)
         targeted = success if cfg.failure_targets == "none" else None
-        upper_only = ~success if cfg.failure_targets == "upper" else None
+        upper_only = None  # samples whose chunk count only bounds the distance (FAILURE_/SUCCESS_TARGETS)
+        if cfg.failure_targets == "upper" or cfg.success_targets == "upper":
+            upper_only = (~success if cfg.failure_targets == "upper" else torch.zeros_like(success)) | (
+                success if cfg.success_targets == "upper" else torch.zeros_like(success)
+            )
         terms: dict[str, torch.Tensor] = {}
         if "td" in cfg.losses:
             terms["td_loss"] = expectile_td_loss(value_g, target_next_g, reached_g, cfg.expectile, targeted)

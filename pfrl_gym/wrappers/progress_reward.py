@@ -32,7 +32,10 @@ Goals. For a gymnasium-robotics ``GoalEnv`` (dict observations with
 goal features from ``desired_goal``; every finished episode is stored relabelled in
 hindsight (its goal is where it ended, so a failed episode is a success for that
 goal). Goal InfoNCE is off for goal envs (their terminals are different goals, not
-one task's success). For other envs the goal is the task's prototype (EMA of
+one task's success), and a field created here takes the step count of eq. pf_step as an
+upper bound (``success_targets="upper"``): a wandering episode's count to where it ended
+exceeds the shortest way there, and fitting it exactly made ``V`` over a maze a patchwork
+(``benchmarks/goal_envs.md``). For other envs the goal is the task's prototype (EMA of
 successful terminal embeddings); until one exists the advantage is 0 and
 ``info["progress_ready"]`` is False.
 
@@ -141,6 +144,9 @@ class ProgressShaper:
         self.field_kwargs.setdefault("hidden_dim", 256)
         if self.goal_env:
             self.field_kwargs.setdefault("losses", ("td", "step", "sub"))
+            # every stored episode is a hindsight success of where it ended; an exploring learner's
+            # episode wanders, so its step count to that place only bounds the distance from above
+            self.field_kwargs.setdefault("success_targets", "upper")
         self.episodes: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
         self.goals: list[np.ndarray | None] = [None] * n_envs
         self.values = np.zeros(n_envs, dtype=np.float32)
