@@ -52,6 +52,8 @@ def start_and_signal(
     process = subprocess.Popen(
         [sys.executable, "-m", "pfrl_gym.zoo.cli", "train", *args],
         cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # a shell's background job ignores SIGINT and its children inherit that: give the run Ctrl-C back
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     deadline = time.monotonic() + timeout
     while True:
