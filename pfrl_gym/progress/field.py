@@ -376,11 +376,8 @@ class ProgressField:
         success = torch.as_tensor(batch.success, device=device)
         # samples whose own-terminal TD / step terms count (all, or successes only: FAILURE_TARGETS)
         targeted = success if cfg.failure_targets == "none" else None
-        upper_only = None  # samples whose chunk count only bounds the distance (FAILURE_/SUCCESS_TARGETS)
-        if cfg.failure_targets == "upper" or cfg.success_targets == "upper":
-            upper_only = (~success if cfg.failure_targets == "upper" else torch.zeros_like(success)) | (
-                success if cfg.success_targets == "upper" else torch.zeros_like(success)
-            )
+        # samples whose chunk count only bounds the distance (FAILURE_TARGETS / SUCCESS_TARGETS "upper")
+        upper_only = (success & (cfg.success_targets == "upper")) | (~success & (cfg.failure_targets == "upper"))
         terms: dict[str, torch.Tensor] = {}
         if "td" in cfg.losses:
             terms["td_loss"] = expectile_td_loss(value_g, target_next_g, reached_g, cfg.expectile, targeted)

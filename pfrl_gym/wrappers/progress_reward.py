@@ -331,8 +331,10 @@ class ProgressShaper:
         env_rewards = env_compute_reward(achieved_goal, desired_goal, infos[0] if one else infos)
         previous = np.stack([np.asarray(info["progress_achieved_goal"], np.float32) for info in infos])
         field = self._ensure_field(achieved.shape[1])
-        values = field.value(previous, desired, target=True)
-        next_values = field.value(achieved, desired, target=True)
+        # one forward for the goals before and after each step and the goal they are measured to
+        rows = torch.as_tensor(np.concatenate([previous, achieved, desired]), device=field.device)
+        z_before, z_after, z_goal = field.target_head.embed(rows).split(len(achieved))
+        values, next_values = (field.target_head.score(z, z_goal).cpu().numpy() for z in (z_before, z_after))
         advantages = self._advantage(values, next_values).astype(np.float32)
         return self._shape(np.asarray(env_rewards, np.float32).reshape(-1), advantages)
 

@@ -114,7 +114,7 @@ def dense_progress(episodes: Sequence[GroupEpisode]) -> list[np.ndarray]:
             raise ValueError("progress_source='dense' needs the rollouts' env rewards; this group env records none")
         rewards = np.asarray(episode.rewards, dtype=np.float64)
         progress.append(np.diff(rewards, prepend=rewards[:1]))
-    if not any(np.ptp(np.asarray(e.rewards)) > 0 for e in episodes):
+    if not any(p.any() for p in progress):
         raise ValueError(
             "progress_source='dense' got rollouts whose env reward never changes (a sparse reward): the "
             "oracle needs an env with a dense, shaped reward such as Meta-World's"
