@@ -204,3 +204,21 @@ def test_relative_positions_reach_every_task():
         assert obs.shape == (48,) and env.observation_space.contains(obs)
         np.testing.assert_allclose(obs[39:42], obs[36:39] - obs[0:3], atol=1e-6)
     env.close()
+
+
+def test_start_tasks_narrow_the_resets_and_keep_the_spaces(mt10):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gym.make(MT10_ID, start_tasks=["door-open-v3"])
+    try:
+        assert env.observation_space == mt10.observation_space and env.action_space == mt10.action_space
+        assert task_variations(env) == NUM_VARIATIONS
+        for start in (0, 1, 49):
+            _, info = env.reset(seed=start)
+            assert (info["task"], info["variation"]) == ("door-open-v3", start)
+            assert env.unwrapped.instruction == METAWORLD_INSTRUCTIONS["door-open-v3"]
+    finally:
+        env.close()
+    for bad, message in ((["door-open"], "not among"), ([], "non-empty"), (["door-open-v3"] * 2, "repeat")):
+        with pytest.raises(ValueError, match=message):
+            MetaWorldMultiTaskEnv(tasks=MT10_TASKS, start_tasks=bad)

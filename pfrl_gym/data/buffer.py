@@ -15,6 +15,7 @@ cumulative count of transitions), so its cost does not grow with the buffer.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -145,6 +146,18 @@ class TrajectoryBuffer:
         self._write = start + rows
         self._index_cache = None
         self.num_added += 1
+
+    def remove_tasks(self, tasks: Sequence[TaskKey]) -> int:
+        """Forget every stored trajectory of ``tasks``; returns how many were removed.
+
+        The task registry keeps its indices (a removed task met again gets its old index), so
+        indices held elsewhere (prototypes, metrics) keep their meaning.
+        """
+        indices = {self._task_index[task] for task in tasks if task in self._task_index}
+        kept = deque(slot for slot in self._slots if slot[3] not in indices)
+        removed = len(self._slots) - len(kept)
+        self._slots, self._index_cache = kept, None
+        return removed
 
     @staticmethod
     def _overlaps(slot: tuple[int, int, bool, int], start: int, rows: int) -> bool:

@@ -24,6 +24,12 @@ space's bounds are the union of the tasks' bounds.
 
 Sub-envs are built on first use: an env whose resets stay on one task (a PF-GRPO group
 member) builds one MuJoCo model, not ten.
+
+``start_tasks`` narrows the resets to some of the tasks while everything a policy reads stays
+the whole benchmark's (observation bounds, instructions): online adaptation to one held-out
+MT10 task from a policy trained on all ten (issue #19) is
+``gym.make("pfrl_gym/MetaWorld-MT10-v3", start_tasks=["door-open-v3"])``, whose 50 starts are
+that task's variations and which loads the MT10 policy unchanged.
 """
 
 from __future__ import annotations
@@ -59,6 +65,18 @@ def task_observation_bounds(
         env.close()
 
 
+def _check_start_tasks(start_tasks: Sequence[str], tasks: Sequence[str]) -> tuple[str, ...]:
+    """``start_tasks`` as a tuple, checked to be a non-empty, repeat-free subset of ``tasks``."""
+    if isinstance(start_tasks, str) or len(start_tasks) == 0:
+        raise ValueError(f"start_tasks must be a non-empty list of task names, got {start_tasks!r}")
+    unknown = [name for name in start_tasks if name not in tasks]
+    if unknown:
+        raise ValueError(f"start_tasks {unknown} are not among this env's tasks {list(tasks)}")
+    if len(set(start_tasks)) != len(start_tasks):
+        raise ValueError(f"start_tasks must not repeat a task, got {list(start_tasks)}")
+    return tuple(start_tasks)
+
+
 class MetaWorldMultiTaskEnv(gym.Env):
     """Several Meta-World v3 tasks behind one env; ``task_name`` and ``instruction`` follow the current task.
 
@@ -68,6 +86,9 @@ class MetaWorldMultiTaskEnv(gym.Env):
     :param benchmark_seed: seed of every task's 50 variations; the same for all envs of a run.
     :param relative_positions: append goal - hand, object - hand and goal - object to every
         observation (:class:`~pfrl_gym.envs.metaworld.MetaWorldEnv`).
+    :param start_tasks: the tasks resets draw from (default: all of ``tasks``); start ``k`` is
+        variation ``k // len(start_tasks)`` of ``start_tasks[k % len(start_tasks)]``. The
+        observation space stays that of all ``tasks``, so a policy trained on them loads.
     :param render_mode: ``None`` or ``"rgb_array"`` (see :class:`~pfrl_gym.envs.metaworld.MetaWorldEnv`).
     :param camera_name: MuJoCo camera for rendering.
     :param width: rendered image width.
@@ -83,6 +104,7 @@ class MetaWorldMultiTaskEnv(gym.Env):
         terminate_on_success: bool = True,
         benchmark_seed: int = 0,
         relative_positions: bool = False,
+        start_tasks: Sequence[str] | None = None,
         render_mode: str | None = None,
         camera_name: str | None = None,
         width: int = 480,
@@ -99,7 +121,8 @@ class MetaWorldMultiTaskEnv(gym.Env):
             raise ValueError(f"tasks must not repeat a task, got {list(tasks)}")
         self.tasks: tuple[str, ...] = tuple(tasks)
         self.n_tasks = len(self.tasks)
-        self.num_variations = self.n_tasks * NUM_VARIATIONS
+        self.start_tasks = self.tasks if start_tasks is None else _check_start_tasks(start_tasks, tasks)
+        self.num_variations = len(self.start_tasks) * NUM_VARIATIONS
         self.render_mode = render_mode
         self._env_kwargs: dict[str, Any] = dict(
             reward_type=reward_type,
@@ -113,7 +136,7 @@ class MetaWorldMultiTaskEnv(gym.Env):
         )
         self._envs: dict[str, MetaWorldEnv] = {}
         self._current: MetaWorldEnv | None = None
-        self.task_name = self.tasks[0]
+        self.task_name = self.start_tasks[0]
         self.instruction = METAWORLD_INSTRUCTIONS[self.task_name]
         self.task_idx: int | None = None
         first = self._sub_env(self.task_name)  # checks the kwargs now, not at the first reset
@@ -125,7 +148,8 @@ class MetaWorldMultiTaskEnv(gym.Env):
 
     def start(self, task_idx: int) -> tuple[str, int]:
         """``(task name, variation)`` of start ``task_idx`` (``0 <= task_idx < num_variations``)."""
-        return self.tasks[task_idx % self.n_tasks], task_idx // self.n_tasks
+        n_starts = len(self.start_tasks)
+        return self.start_tasks[task_idx % n_starts], task_idx // n_starts
 
     def _sub_env(self, task_name: str) -> MetaWorldEnv:
         if task_name not in self._envs:

@@ -272,6 +272,26 @@ class ProgressField:
             raise ValueError(f"task {task!r} is unknown: the field has no data yet (add trajectories first)")
         return self.buffer.task_index(task)
 
+    def hold_out_tasks(self, tasks: Sequence[TaskKey]) -> int:
+        """Remove ``tasks``' trajectories from a field that has not trained yet; returns how many went.
+
+        The held-out protocol of the paper's transfer experiment (issue #19): the field learns from
+        the other tasks' data, and a held-out task enters only online, its prototype set from its
+        first successful rollouts (:class:`~pfrl_gym.progress.GoalPrototypes`), so until then its
+        failures have no goal. A field that has trained has already seen the tasks, so this raises
+        for it, as it does for a task the buffer never held (a misspelt name).
+        """
+        if self.num_updates > 0:
+            raise ValueError(
+                f"the field has trained ({self.num_updates} updates), so it has already learnt from {list(tasks)}; "
+                "hold tasks out of a field before its first update (a BC start, or a new field)"
+            )
+        known = [] if self.buffer is None else list(self.buffer.tasks)
+        unknown = [task for task in tasks if task not in known]
+        if unknown:
+            raise ValueError(f"cannot hold out {unknown}: the field's data holds the tasks {known}")
+        return self.buffer.remove_tasks(tasks) if self.buffer is not None else 0
+
     def to_decision_level(self, stride: int) -> None:
         """Re-express stored step-level data as one row per executed chunk (``chunk_size`` becomes 1).
 

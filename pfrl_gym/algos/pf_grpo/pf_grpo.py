@@ -270,6 +270,11 @@ class PFGRPO(IterationLearner):
     :param pf_batch_size: field batch size.
     :param field_warmup_updates: field updates before the first iteration when the field has never
         trained (a BC start; :meth:`~pfrl_gym.algos.iterations.IterationLearner.warm_up_field`).
+    :param field_holdout_tasks: task names whose offline data (demos, a BC start's buffer) the field
+        never trains on (:meth:`~pfrl_gym.progress.ProgressField.hold_out_tasks`; the paper's held-out
+        transfer, issue #19): the warm-up learns from the other tasks, and a held-out task's prototype
+        is set from its first successful rollouts. Needs a field that has not trained (a BC start or a
+        new field).
     :param train_field: add rollouts to the field and train it every iteration; ``None``
         (default) does so exactly when ``lambda_prog != 0`` (the only reader of the field).
         ``True`` with ``lambda_prog=0`` keeps a GRPO run's field learning, for diagnostics.
@@ -319,6 +324,7 @@ class PFGRPO(IterationLearner):
         pf_updates_per_iteration: int = 50,
         pf_batch_size: int = 256,
         field_warmup_updates: int = 1000,
+        field_holdout_tasks: Sequence[str] = (),
         train_field: bool | None = None,
         features: str = "policy",
         demos: str | os.PathLike | Sequence[Trajectory] | None = None,
@@ -379,6 +385,9 @@ class PFGRPO(IterationLearner):
         self.temperature = temperature
         self.pf_updates_per_iteration, self.pf_batch_size = pf_updates_per_iteration, pf_batch_size
         self.field_warmup_updates = int(field_warmup_updates)
+        if isinstance(field_holdout_tasks, str):
+            raise ValueError(f"field_holdout_tasks must be a list of task names, got {field_holdout_tasks!r}")
+        self.field_holdout_tasks = tuple(field_holdout_tasks)
         self.train_field = train_field
         self.features = features
         self.field_kwargs = dict(field_kwargs or {})
@@ -430,6 +439,10 @@ class PFGRPO(IterationLearner):
             self.progress_field.set_failure_targets(self.field_kwargs["failure_targets"])
         self.add_demonstrations(self._demos)
         self._demos = None
+        if self.field_holdout_tasks:
+            removed = self.progress_field.hold_out_tasks(self.field_holdout_tasks)
+            if self.verbose >= 1:
+                print(f"held {list(self.field_holdout_tasks)} out of the progress field: {removed} episodes removed")
         self.reference_policy: ChunkedPolicy | None = None
 
     def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
