@@ -135,3 +135,17 @@ def test_pf_grpo_holdout_checks(bc_start):
         PFGRPO.from_pretrained(bc_start, POINT_REACH, **QUICK, field_holdout_tasks=["reach-v3"])
     with pytest.raises(ValueError, match="list of task names"):
         PFGRPO.from_pretrained(bc_start, POINT_REACH, **QUICK, field_holdout_tasks=TASK)
+
+
+def test_a_bc_start_can_change_its_field_head_and_a_trained_field_cannot(bc_start, point_reach_demos, tmp_path):
+    model = PFGRPO.from_pretrained(bc_start, POINT_REACH, **QUICK, seed=0, field_kwargs={"head": "scalar"})
+    field = model.progress_field
+    assert field.config.head == "scalar" and "con" not in field.losses
+    assert len(field.buffer) == 20 and field.num_updates == 0  # the BC start's demos came along
+    model.set_logger(Logger(None, []))
+    model.learn(1, log_interval=0)
+    assert field.num_updates > 0 and len(field.buffer) == 28
+    trained = tmp_path / "trained.zip"
+    model.save(trained)  # a PF-GRPO checkpoint loads as a start too; its field has trained
+    with pytest.raises(ValueError, match="cannot change its head"):
+        PFGRPO.from_pretrained(trained, POINT_REACH, **QUICK, field_kwargs={"head": "field"})

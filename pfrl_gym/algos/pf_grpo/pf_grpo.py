@@ -197,6 +197,28 @@ def clipped_surrogate(
     return surrogate
 
 
+def _rebuilt_with_head(
+    field: ProgressField, field_kwargs: dict[str, Any], seed: int | None, path: str | os.PathLike
+) -> ProgressField:
+    """A new field built from ``field_kwargs`` (another head) holding ``field``'s stored trajectories."""
+    if field.num_updates > 0:
+        raise ValueError(
+            f"the checkpoint {path} holds a trained {field.config.head!r} field; a trained field cannot change "
+            f"its head to {field_kwargs['head']!r}: start from a BC run (whose field has not trained) or drop 'head'"
+        )
+    config = field.config
+    rebuilt = ProgressField(
+        feature_dim=config.feature_dim,
+        chunk_size=config.chunk_size,
+        observation_dim=config.observation_dim,
+        device=field.device,
+        **{"seed": 0 if seed is None else seed, **field_kwargs},
+    )
+    for observations, success, task in field.buffer.trajectories() if field.buffer is not None else ():
+        rebuilt.add(Trajectory(np.array(observations), success, task))
+    return rebuilt
+
+
 class PFGRPO(IterationLearner):
     """Progress-Field GRPO (PF-RL's online stage in simulation).
 
@@ -458,12 +480,20 @@ class PFGRPO(IterationLearner):
     def from_pretrained(
         cls, path: str | os.PathLike, env: str | Sequence[str] | GroupRolloutEnv, **kwargs: Any
     ) -> PFGRPO:
-        """Start from a PF-AWR / BC checkpoint: its policy weights, its field (and the demos in it), its prototypes."""
+        """Start from a PF-AWR / BC checkpoint: its policy weights, its field (and the demos in it), its prototypes.
+
+        ``field_kwargs={"head": ...}`` naming another head than the checkpoint's (e.g. ``"scalar"``, the
+        paper's direct-prediction baseline) builds that head from ``field_kwargs`` and moves the
+        checkpoint's data into it; only a field that has not trained (a BC start) can change its head.
+        """
         from pfrl_gym.algos.pf_awr import PFAWR
 
         pretrained = PFAWR.load(path, device=kwargs.get("device", "auto"))
         field = pretrained.progress_field
         field.to_decision_level(pretrained.chunk_size)
+        field_kwargs = dict(kwargs.get("field_kwargs") or {})
+        if field_kwargs.get("head", field.config.head) != field.config.head:
+            field = _rebuilt_with_head(field, field_kwargs, kwargs.get("seed"), path)
         kwargs.setdefault("features", pretrained.features)
         kwargs.setdefault("chunk_size", pretrained.chunk_size)
         model = cls(
