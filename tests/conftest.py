@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -34,6 +37,23 @@ def rollout_expert(env: gym.Env, noise: float, seed: int, task="point-reach") ->
         success = success or bool(info["is_success"])
         if terminated or truncated:
             return Trajectory(np.array(observations), success, task, actions=np.array(actions), info={"seed": seed})
+
+
+def instructed_bc_checkpoint(demos: list[Trajectory], path: Path, steps: int, **kwargs) -> str:
+    """Train BC (``PFAWR(beta=None)``) on instruction-conditioned PointReach at H = 2 for ``steps`` and save it.
+
+    ``kwargs`` override the small test configuration (e.g. ``pf_updates_per_step=1`` trains the field too).
+    """
+    from pfrl_gym.algos.pf_awr import PFAWR
+    from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
+    from pfrl_gym.wrappers.instruction import InstructionWrapper
+
+    env = ActionChunkWrapper(InstructionWrapper(gym.make(POINT_REACH)), 2)
+    demos = [dataclasses.replace(t, instruction="reach the goal") for t in demos]
+    config = dict(batch_size=64, policy_kwargs=dict(trunk="mlp", d_model=16, mlp_hidden=(32, 32)), seed=0)
+    bc = PFAWR("ChunkedPolicy", env, demos, beta=None, field_kwargs=dict(hidden_dim=32), **{**config, **kwargs})
+    bc.learn(steps, log_interval=0).save(path)
+    return str(path)
 
 
 @pytest.fixture(scope="session")

@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import Recorder
+from conftest import Recorder, instructed_bc_checkpoint
 from stable_baselines3.common.logger import Logger
 
-from pfrl_gym.algos.pf_awr import PFAWR
 from pfrl_gym.algos.pf_grpo import PFGRPO
 from pfrl_gym.data import Trajectory, TrajectoryBuffer
 from pfrl_gym.progress import ProgressField
-from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
-from pfrl_gym.wrappers.instruction import InstructionWrapper
 
 POINT_REACH = "pfrl_gym/PointReach-v0"
 TASK = "point-reach"  # PointReach's task_name: the task key of its demos and rollouts
@@ -100,21 +96,7 @@ def test_a_field_saved_from_a_subset_loads_and_scores_a_new_task(two_task_field,
 @pytest.fixture(scope="module")
 def bc_start(point_reach_demos, tmp_path_factory) -> str:
     """A BC checkpoint (the field untrained, the demos of PointReach's task in its buffer)."""
-    env = ActionChunkWrapper(InstructionWrapper(gym.make(POINT_REACH)), 2)
-    demos = [dataclasses.replace(t, instruction="reach the goal") for t in point_reach_demos[:20]]
-    bc = PFAWR(
-        "ChunkedPolicy",
-        env,
-        demos,
-        beta=None,
-        batch_size=64,
-        policy_kwargs=dict(trunk="mlp", d_model=16, mlp_hidden=(32, 32)),
-        field_kwargs=dict(hidden_dim=32),
-        seed=0,
-    )
-    path = tmp_path_factory.mktemp("bc") / "bc.zip"
-    bc.learn(50, log_interval=0).save(path)
-    return str(path)
+    return instructed_bc_checkpoint(point_reach_demos[:20], tmp_path_factory.mktemp("bc") / "bc.zip", 50)
 
 
 def test_pf_grpo_holds_a_task_out_of_a_bc_start_and_learns_it_online(bc_start):

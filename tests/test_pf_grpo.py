@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from conftest import Recorder
+from conftest import Recorder, instructed_bc_checkpoint
 from stable_baselines3.common.logger import Logger
 
 from pfrl_gym.algos.groups import GroupEpisode, make_group_vec_env
@@ -17,7 +17,6 @@ from pfrl_gym.algos.pf_awr import PFAWR
 from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, graded_rewards, grpo_advantages
 from pfrl_gym.data import Trajectory
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
-from pfrl_gym.wrappers.instruction import InstructionWrapper
 
 POINT_REACH = "pfrl_gym/PointReach-v0"
 H = 2
@@ -32,24 +31,15 @@ def parameters(model) -> torch.Tensor:
 @pytest.fixture(scope="module")
 def weak_bc(point_reach_demos, tmp_path_factory) -> str:
     """A small instruction-conditioned BC checkpoint (150 steps), H = 2: it succeeds sometimes."""
-    env = ActionChunkWrapper(InstructionWrapper(gym.make(POINT_REACH)), H)
-    demos = [dataclasses.replace(t, instruction="reach the goal") for t in point_reach_demos[:20]]
-    bc = PFAWR(
-        "ChunkedPolicy",
-        env,
-        demos,
-        beta=None,
-        batch_size=64,
+    return instructed_bc_checkpoint(
+        point_reach_demos[:20],
+        tmp_path_factory.mktemp("bc") / "bc.zip",
+        150,
         learning_rate=1e-3,
         policy_kwargs=dict(trunk="mlp", d_model=16, mlp_hidden=(64, 64)),
-        field_kwargs=dict(hidden_dim=32),
         pf_updates_per_step=1,  # the field trains beside the policy, one update per BC step
         final_field_updates=0,
-        seed=0,
     )
-    path = tmp_path_factory.mktemp("bc") / "bc.zip"
-    bc.learn(150, log_interval=0).save(path)
-    return str(path)
 
 
 def quick_model(weak_bc, **kwargs) -> PFGRPO:
