@@ -99,7 +99,7 @@ def bc_start(point_reach_demos, tmp_path_factory) -> str:
     return instructed_bc_checkpoint(point_reach_demos[:20], tmp_path_factory.mktemp("bc") / "bc.zip", 50)
 
 
-def test_pf_grpo_holds_a_task_out_of_a_bc_start_and_learns_it_online(bc_start):
+def test_pf_grpo_holds_a_task_out_of_a_bc_start_and_learns_it_online(bc_start, tmp_path):
     model = PFGRPO.from_pretrained(bc_start, POINT_REACH, **QUICK, seed=0, field_holdout_tasks=[TASK])
     recorder = Recorder()
     model.set_logger(Logger(None, [recorder]))
@@ -110,6 +110,10 @@ def test_pf_grpo_holds_a_task_out_of_a_bc_start_and_learns_it_online(bc_start):
     succeeded = recorder.rows[-1]["rollout/success_rate"] > 0
     assert succeeded  # the BC start succeeds sometimes, so the first iteration sets the prototype
     assert model.progress_field.prototype_ready(TASK)
+    model.save(tmp_path / "heldout.zip")  # a held-out run loads (for --resume, enjoy) with its field as saved
+    loaded = PFGRPO.load(tmp_path / "heldout.zip")
+    assert list(loaded.field_holdout_tasks) == [TASK] and len(loaded.progress_field.buffer) == 8
+    assert loaded.progress_field.prototype_ready(TASK)
 
 
 def test_pf_grpo_holdout_checks(bc_start):

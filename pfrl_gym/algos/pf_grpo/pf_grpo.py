@@ -418,6 +418,14 @@ class PFGRPO(IterationLearner):
         self._demos = demos
         if _init_setup_model:
             self._setup_model()
+            self._hold_out_field_tasks()
+
+    def _hold_out_field_tasks(self) -> None:
+        """Remove ``field_holdout_tasks``' offline data from a new run's field (a loaded run's field was saved so)."""
+        if self.field_holdout_tasks:
+            removed = self.progress_field.hold_out_tasks(self.field_holdout_tasks)
+            if self.verbose >= 1:
+                print(f"held {list(self.field_holdout_tasks)} out of the progress field: {removed} episodes removed")
 
     # ------------------------------------------------------------------ setup
     def _make_group_env(self) -> GroupRolloutEnv:
@@ -461,10 +469,6 @@ class PFGRPO(IterationLearner):
             self.progress_field.set_failure_targets(self.field_kwargs["failure_targets"])
         self.add_demonstrations(self._demos)
         self._demos = None
-        if self.field_holdout_tasks:
-            removed = self.progress_field.hold_out_tasks(self.field_holdout_tasks)
-            if self.verbose >= 1:
-                print(f"held {list(self.field_holdout_tasks)} out of the progress field: {removed} episodes removed")
         self.reference_policy: ChunkedPolicy | None = None
 
     def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
