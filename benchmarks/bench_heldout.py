@@ -103,7 +103,9 @@ def train_bc(seed: int, steps: int = -1, eval_episodes: int | None = None) -> di
 
     path = record_path("all", "bc", seed)
     if path.is_file():
-        return json.loads(path.read_text())
+        record = json.loads(path.read_text())
+        if Path(record["model_path"]).is_file():
+            return record  # else a fresh checkout: the committed record without its model, so train it again
     started = time.perf_counter()
     options = TrainOptions(
         algo="bc",
