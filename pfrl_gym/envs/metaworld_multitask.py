@@ -65,16 +65,27 @@ def task_observation_bounds(
         env.close()
 
 
-def _check_start_tasks(start_tasks: Sequence[str], tasks: Sequence[str]) -> tuple[str, ...]:
-    """``start_tasks`` as a tuple, checked to be a non-empty, repeat-free subset of ``tasks``."""
-    if isinstance(start_tasks, str) or len(start_tasks) == 0:
-        raise ValueError(f"start_tasks must be a non-empty list of task names, got {start_tasks!r}")
-    unknown = [name for name in start_tasks if name not in tasks]
-    if unknown:
-        raise ValueError(f"start_tasks {unknown} are not among this env's tasks {list(tasks)}")
-    if len(set(start_tasks)) != len(start_tasks):
-        raise ValueError(f"start_tasks must not repeat a task, got {list(start_tasks)}")
-    return tuple(start_tasks)
+def _task_list(names: Sequence[str], what: str, known: Sequence[str] | None = None) -> tuple[str, ...]:
+    """``names`` as a tuple, checked to be a non-empty list of Meta-World task names without repeats.
+
+    :param what: the argument's name, for the messages.
+    :param known: the names allowed (``None``: every Meta-World task).
+    """
+    if isinstance(names, str) or len(names) == 0:
+        raise ValueError(
+            f"{what} must be a non-empty list of Meta-World task names, got {names!r}; "
+            "e.g. pfrl_gym.envs.metaworld.MT10_TASKS"
+        )
+    if known is None:
+        for name in names:
+            check_task_name(name)
+    else:
+        unknown = [name for name in names if name not in known]
+        if unknown:
+            raise ValueError(f"{what} {unknown} are not among this env's tasks {list(known)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{what} must not repeat a task, got {list(names)}")
+    return tuple(names)
 
 
 class MetaWorldMultiTaskEnv(gym.Env):
@@ -110,18 +121,9 @@ class MetaWorldMultiTaskEnv(gym.Env):
         width: int = 480,
         height: int = 480,
     ):
-        if isinstance(tasks, str) or len(tasks) == 0:
-            raise ValueError(
-                f"tasks must be a non-empty list of Meta-World task names, got {tasks!r}; "
-                "e.g. pfrl_gym.envs.metaworld.MT10_TASKS"
-            )
-        for task_name in tasks:
-            check_task_name(task_name)
-        if len(set(tasks)) != len(tasks):
-            raise ValueError(f"tasks must not repeat a task, got {list(tasks)}")
-        self.tasks: tuple[str, ...] = tuple(tasks)
+        self.tasks = _task_list(tasks, "tasks")
         self.n_tasks = len(self.tasks)
-        self.start_tasks = self.tasks if start_tasks is None else _check_start_tasks(start_tasks, tasks)
+        self.start_tasks = self.tasks if start_tasks is None else _task_list(start_tasks, "start_tasks", self.tasks)
         self.num_variations = len(self.start_tasks) * NUM_VARIATIONS
         self.render_mode = render_mode
         self._env_kwargs: dict[str, Any] = dict(

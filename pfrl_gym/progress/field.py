@@ -286,7 +286,7 @@ class ProgressField:
                 f"the field has trained ({self.num_updates} updates), so it has already learnt from {list(tasks)}; "
                 "hold tasks out of a field before its first update (a BC start, or a new field)"
             )
-        known = [] if self.buffer is None else list(self.buffer.tasks)
+        known = self.tasks
         unknown = [task for task in tasks if task not in known]
         if unknown:
             raise ValueError(f"cannot hold out {unknown}: the field's data holds the tasks {known}")

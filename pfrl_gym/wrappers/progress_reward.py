@@ -332,7 +332,7 @@ class ProgressShaper:
         previous = np.stack([np.asarray(info["progress_achieved_goal"], np.float32) for info in infos])
         field = self._ensure_field(achieved.shape[1])
         # one forward for the goals before and after each step and the goal they are measured to
-        rows = torch.as_tensor(np.concatenate([previous, achieved, desired]), device=field.device)
+        rows = field._features(np.concatenate([previous, achieved, desired]), None)  # checked: shape, finite
         z_before, z_after, z_goal = field.target_head.embed(rows).split(len(achieved))
         values, next_values = (field.target_head.score(z, z_goal).cpu().numpy() for z in (z_before, z_after))
         advantages = self._advantage(values, next_values).astype(np.float32)
