@@ -215,7 +215,7 @@ def _rebuilt_with_head(
         **{"seed": 0 if seed is None else seed, **field_kwargs},
     )
     for observations, success, task in field.buffer.trajectories() if field.buffer is not None else ():
-        rebuilt.add(Trajectory(np.array(observations), success, task))
+        rebuilt.add(Trajectory(observations, success, task))  # the new buffer copies the rows
     return rebuilt
 
 
