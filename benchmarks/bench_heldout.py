@@ -86,18 +86,9 @@ def demos_path() -> Path:
     return path
 
 
-def _curve(run_path: Path) -> tuple[list[int], list[float], dict]:
-    from pfrl_gym.zoo.evaluation import load_evaluations, task_success_rates
-
-    history = load_evaluations(run_path)
-    steps = history["timesteps"].astype(int).tolist()
-    success = [float(np.mean(s)) for s in history["successes"]]
-    return steps, success, task_success_rates(history.get("tasks"), history["successes"][-1])
-
-
 def train_bc(seed: int, steps: int = -1, eval_episodes: int | None = None) -> dict:
     """The seed's SFT start on all ten tasks (cached)."""
-    from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY
+    from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, read_success_curve
     from pfrl_gym.zoo.runs import TrainOptions
     from pfrl_gym.zoo.train import train
 
@@ -118,14 +109,14 @@ def train_bc(seed: int, steps: int = -1, eval_episodes: int | None = None) -> di
         dataset=str(demos_path().resolve()),
     )
     result = train(options)
-    _, success, per_task = _curve(result.run.path)
+    curve = read_success_curve(result.run.path)
     record = {
         "arm": "bc",
         "seed": seed,
         "run_path": str(result.run.path.resolve()),
         "model_path": str(result.run.model_path.resolve()),
-        "success": success[-1],
-        "task_success": per_task,
+        "success": curve.success[-1],
+        "task_success": curve.task_success,
         "wall_seconds": time.perf_counter() - started,
     }
     path.write_text(json.dumps(record, indent=1))
@@ -136,6 +127,7 @@ def train_online(
     task: str, arm: str, seed: int, bc: dict, steps: int, curve_points: int, eval_episodes: int | None = None
 ) -> dict:
     """One held-out adaptation run (cached)."""
+    from pfrl_gym.zoo.evaluation import read_success_curve
     from pfrl_gym.zoo.runs import TrainOptions
     from pfrl_gym.zoo.train import train
 
@@ -156,15 +148,15 @@ def train_online(
         pretrained=bc["run_path"],
     )
     result = train(options)
-    curve_steps, success, _ = _curve(result.run.path)
+    curve = read_success_curve(result.run.path)
     start = bc["task_success"].get(task)
     record = {
         "task": task,
         "arm": arm,
         "seed": seed,
         "run_path": str(result.run.path.resolve()),
-        "success": success[-1],
-        "curve": {"steps": [0, *curve_steps], "success": [start, *success]},
+        "success": curve.success[-1],
+        "curve": {"steps": [0, *curve.steps], "success": [start, *curve.success]},
         "wall_seconds": time.perf_counter() - started,
     }
     path.parent.mkdir(parents=True, exist_ok=True)

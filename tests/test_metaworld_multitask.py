@@ -25,7 +25,12 @@ from pfrl_gym.envs.metaworld import (  # noqa: E402
 from pfrl_gym.envs.metaworld_multitask import MetaWorldMultiTaskEnv  # noqa: E402
 from pfrl_gym.wrappers import InstructionWrapper  # noqa: E402
 from pfrl_gym.wrappers.instruction import tokenize_instruction  # noqa: E402
-from pfrl_gym.zoo.evaluation import evaluate, load_evaluations, task_success_rates  # noqa: E402
+from pfrl_gym.zoo.evaluation import (  # noqa: E402
+    evaluate,
+    load_evaluations,
+    read_success_curve,
+    task_success_rates,
+)
 
 MT10_ID = "pfrl_gym/MetaWorld-MT10-v3"
 
@@ -150,6 +155,15 @@ def test_evaluation_splits_success_by_task(mt10, tmp_path):
     np.savez(tmp_path / "evaluations.npz", **history)
     history = load_evaluations(tmp_path, up_to=1)
     assert history["timesteps"].tolist() == [1] and history["tasks"].tolist() == list(MT10_TASKS[:3])
+    last = np.array([[False, False, False], [True, True, False]])
+    np.savez(tmp_path / "evaluations.npz", timesteps=np.array([5, 9]), successes=last, tasks=result.tasks[:3])
+    curve = read_success_curve(tmp_path)
+    assert curve.steps == [5, 9] and curve.success == [0.0, pytest.approx(2 / 3)] and curve.episodes == 3
+    assert curve.task_success == dict(zip(MT10_TASKS[:3], [1.0, 1.0, 0.0], strict=True))
+    assert np.isnan(curve.eval_seconds)
+    (tmp_path / "evaluations.npz").unlink()
+    with pytest.raises(ValueError, match="no evaluation"):
+        read_success_curve(tmp_path)
 
 
 def test_bad_task_lists_and_starts_are_refused():

@@ -28,7 +28,9 @@ __all__ = [
     "EvalResult",
     "SuccessEvalCallback",
     "evaluate",
+    "SuccessCurve",
     "load_evaluations",
+    "read_success_curve",
     "task_success_rates",
 ]
 
@@ -130,6 +132,38 @@ def load_evaluations(run_dir: Path, up_to: int | None = None) -> dict[str, np.nd
         keep = history["timesteps"] <= up_to
         history = {key: value if key == "tasks" else value[keep] for key, value in history.items()}
     return history
+
+
+@dataclass
+class SuccessCurve:
+    """A run's success rate at each of its evaluations (read from ``evaluations.npz``).
+
+    :param steps: the run's ``num_timesteps`` at each evaluation.
+    :param success: the mean success of each evaluation.
+    :param task_success: the last evaluation's success per task of a multi-task env (else empty).
+    :param episodes: the episodes of the last evaluation.
+    :param eval_seconds: the wall time of all evaluations together (NaN for a history without it).
+    """
+
+    steps: list[int]
+    success: list[float]
+    task_success: dict[str, float]
+    episodes: int
+    eval_seconds: float
+
+
+def read_success_curve(run_dir: Path) -> SuccessCurve:
+    """The success curve of a finished run; a run without any evaluation is refused."""
+    history = load_evaluations(run_dir)
+    if not len(history["timesteps"]):
+        raise ValueError(f"{run_dir} has no evaluation in {EVALUATIONS_FILE}: the run ended before its first one")
+    return SuccessCurve(
+        steps=history["timesteps"].astype(int).tolist(),
+        success=[float(np.mean(successes)) for successes in history["successes"]],
+        task_success=task_success_rates(history.get("tasks"), history["successes"][-1]),
+        episodes=int(np.size(history["successes"][-1])),
+        eval_seconds=float(np.sum(history["seconds"])) if "seconds" in history else float("nan"),
+    )
 
 
 class SuccessEvalCallback(BaseCallback):

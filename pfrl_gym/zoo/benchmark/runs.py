@@ -30,7 +30,7 @@ from huggingface_sb3 import EnvironmentName
 
 from pfrl_gym.zoo.benchmark.suite import ARMS, Suite
 from pfrl_gym.zoo.errors import ZooError
-from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, load_evaluations, task_success_rates
+from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, read_success_curve
 from pfrl_gym.zoo.provenance import git_commit
 
 __all__ = ["RunKey", "RunRecord", "demos_dir", "execute_run", "read_diagnostics", "read_record", "run_dir"]
@@ -153,26 +153,24 @@ def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: 
         verbose=verbose,
     )
     result = train(options)
-    history = load_evaluations(result.run.path)
-    if not len(history["timesteps"]):
-        raise ZooError(f"{result.run.path} finished without an evaluation")
-    steps_curve = history["timesteps"].astype(int).tolist()
-    success_curve = [float(np.mean(s)) for s in history["successes"]]
+    try:
+        curve = read_success_curve(result.run.path)
+    except ValueError as error:
+        raise ZooError(str(error)) from error
+    steps_curve, success_curve = curve.steps, curve.success
     if parent is not None:  # the online run starts from exactly the parent's final policy
         steps_curve, success_curve = [0, *steps_curve], [parent["success"], *success_curve]
-    eval_seconds = float(np.sum(history["seconds"])) if "seconds" in history else float("nan")
-    task_success = task_success_rates(history.get("tasks"), history["successes"][-1])
     return {
         "run_path": str(result.run.path.resolve()),
         "success": success_curve[-1],
-        "episodes": int(np.size(history["successes"][-1])),
+        "episodes": curve.episodes,
         "steps": int(result.model.num_timesteps),
         "step_unit": "gradient steps" if offline else "env steps",
         "curve": {"steps": steps_curve, "success": success_curve},
-        "eval_seconds": eval_seconds,
+        "eval_seconds": curve.eval_seconds,
         "diagnostics": read_diagnostics(result.run.path),
         "parent_success": parent["success"] if parent is not None else None,
-        "task_success": task_success,  # final success per task of a multi-task env (else empty)
+        "task_success": curve.task_success,  # final success per task of a multi-task env (else empty)
     }
 
 
