@@ -14,7 +14,7 @@ tasks:
   - pfrl_gym/MetaWorld-handle-press-side-v3
   - pfrl_gym/MetaWorld-handle-pull-side-v3
   - pfrl_gym/MetaWorld-handle-pull-v3
-seeds: [0, 1]
+seeds: [0, 1, 2]
 arms: [bc, bc_grpo, bc_pf_grpo]
 demos: 10
 demo_noise: 0.3
