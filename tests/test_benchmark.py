@@ -141,6 +141,12 @@ def test_the_fine_tuning_table_gives_start_end_drop_and_steps_to_reach(tmp_path)
     table = report.split("## Online fine-tuning")[1].split("## Training time")[0]
     assert f"| {task} | BC → GRPO | 0.45 ± 0.05 | 0.75 ± 0.15 | +0.30 | +0.10 | 15 (2/2 seeds) |" in table
     assert "| all tasks | BC → GRPO | 0.45 | 0.75 | +0.30 |" in table
+    higher = Suite(name="ft", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0, 1), reach_level=0.9)
+    report = write_report(higher, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite ft", 0.0).read_text()
+    table = report.split("## Online fine-tuning")[1].split("## Training time")[0]
+    assert "env steps to 0.9" in table and "| +0.30 | +0.10 | 15 (2/2 seeds) |" in table  # both get to 0.9
+    with pytest.raises(ZooError, match="reach_level is a success rate"):
+        Suite(name="ft", tasks=(task,), reach_level=80)
 
 
 def _read_csv(path):

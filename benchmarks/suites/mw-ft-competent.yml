@@ -21,5 +21,6 @@ demo_noise: 0.3
 offline_steps: 3000
 online_steps: 320000
 curve_points: 6
+reach_level: 1.0   # every start above 0.8 already: the table counts env steps to solving all 50 variations
 hyperparams:
   bc_pf_grpo: {field_kwargs: {hidden_dim: 256, failure_targets: none}}

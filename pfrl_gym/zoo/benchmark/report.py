@@ -46,7 +46,6 @@ CSV_COLUMNS = (
     "commit",
 )
 MIN_EFFECT = 0.05
-REACH_LEVEL = 0.8  # the fine-tuning table's "env steps to reach" level (issue #16)
 PER_TASK_HEADING = "Final success rate per task of a multi-task env"
 OFFLINE_COLORS = {"bc": "gray", "pf_awr": "black"}  # the online arms take the colour cycle
 
@@ -233,12 +232,13 @@ def _steps_text(steps: float) -> str:
 
 
 def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
-    """Per task and online arm: the start (its parent's final success), the end, the change, env steps to 0.8."""
+    """Per task and online arm: the start (its parent's final success), the end, the change, env steps to
+    the suite's ``reach_level``."""
     arms = [arm for arm in suite.arms if ARMS[arm].stage == "online"]
     if not arms:
         return []
     lines = [
-        f"| task | arm | start | final | final - start | worst seed's drop | env steps to {REACH_LEVEL} |",
+        f"| task | arm | start | final | final - start | worst seed's drop | env steps to {suite.reach_level} |",
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for task in suite.tasks:
@@ -249,7 +249,7 @@ def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
             start = [r["parent_success"] for r in runs]
             final = [r["success"] for r in runs]
             change = [f - s for f, s in zip(final, start, strict=True)]
-            reached = [steps for r in runs if (steps := steps_to_reach(r["curve"], REACH_LEVEL)) is not None]
+            reached = [steps for r in runs if (steps := steps_to_reach(r["curve"], suite.reach_level)) is not None]
             reach = (
                 f"{_steps_text(np.mean(reached))} ({len(reached)}/{len(runs)} seeds)"
                 if reached
@@ -416,7 +416,7 @@ def write_report(
         *(
             [
                 "## Online fine-tuning: start, end, and env steps to "
-                f"{REACH_LEVEL} (mean over seeds; steps to {REACH_LEVEL}: over the seeds that got there)",
+                f"{suite.reach_level} (mean over seeds; steps to {suite.reach_level}: over the seeds that got there)",
                 "",
                 *fine_tuning,
                 "",

@@ -105,6 +105,8 @@ class Suite:
     :param env_kwargs: ``gym.make`` kwargs of every env of the suite.
     :param ablations: also train the paper's loss ablations in ``progress_heads`` (``w/o td``, ...).
     :param heldout_episodes: noise-free expert episodes the progress heads are scored on.
+    :param reach_level: the success the report's fine-tuning table counts env steps to (issue #16's 0.8;
+        a suite whose starts are above it sets a higher one).
     :param description: one paragraph for the report.
     """
 
@@ -122,6 +124,7 @@ class Suite:
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     ablations: bool = False
     heldout_episodes: int = 5
+    reach_level: float = 0.8
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -146,6 +149,8 @@ class Suite:
         bad_overrides = [arm for arm in self.hyperparams if arm not in ARMS]
         if bad_overrides:
             raise ZooError(f"suite {self.name!r}: hyperparams for unknown arm(s) {bad_overrides}")
+        if not 0.0 < float(self.reach_level) <= 1.0:
+            raise ZooError(f"suite {self.name!r}: reach_level is a success rate in (0, 1], got {self.reach_level}")
         for key in ("demos", "offline_steps", "online_steps", "curve_points"):
             if int(getattr(self, key)) < 1:
                 raise ZooError(f"suite {self.name!r}: {key} must be >= 1, got {getattr(self, key)}")
