@@ -17,7 +17,6 @@ recorded) and its last (how fast the policy solves what it solves). Writes
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
@@ -27,8 +26,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _report import BENCHMARK_DIR, write_report  # noqa: E402
 
-from pfrl_gym.zoo.benchmark.suite import ARMS  # noqa: E402
 from pfrl_gym.zoo.evaluation import load_evaluations  # noqa: E402
+from pfrl_gym.zoo.plot import curve  # noqa: E402
 
 COLUMNS = {
     "rollout/success_rate": "sampled success",
@@ -36,13 +35,6 @@ COLUMNS = {
     "rollout/uniform_groups": "uniform groups",
     "rollout/all_fail_groups": "all-fail groups",
 }
-
-
-def read_progress(run_path: Path) -> dict[str, np.ndarray]:
-    """The run's per-iteration columns of :data:`COLUMNS` (NaN where a row lacks one)."""
-    with (run_path / "progress.csv").open() as file:
-        rows = [row for row in csv.DictReader(file) if row.get("rollout/success_rate")]
-    return {key: np.array([float(row.get(key) or "nan") for row in rows]) for key in COLUMNS}
 
 
 def successful_episode_lengths(run_path: Path) -> tuple[float, float]:
@@ -68,29 +60,30 @@ def main() -> None:
     args = parser.parse_args()
     out = args.suite_out.resolve()
     rows: dict[tuple[str, str], list[dict[str, tuple[float, float]]]] = {}
+    iterations: dict[tuple[str, str], list[int]] = {}
     for record_path in sorted(out.glob("runs/*/*/seed*/result.json")):
-        arm = record_path.parent.parent.name
-        if arm not in args.arms:
-            continue
         record = json.loads(record_path.read_text())
-        task = record_path.parents[2].name
-        progress = read_progress(Path(record["run_path"]))
-        trend = {key: quarters(values) for key, values in progress.items()}
-        trend["eval length"] = successful_episode_lengths(Path(record["run_path"]))
-        trend["iterations"] = (len(progress["rollout/success_rate"]),) * 2
-        rows.setdefault((task, arm), []).append(trend)
+        if record["arm"] not in args.arms:
+            continue
+        run_path = Path(record["run_path"])
+        key = (record_path.parents[2].name, record["label"])
+        progress = {column: curve(run_path, column)[1] for column in COLUMNS}  # one value per iteration
+        trend = {column: quarters(values) for column, values in progress.items()}
+        trend["eval length"] = successful_episode_lengths(run_path)
+        rows.setdefault(key, []).append(trend)
+        iterations.setdefault(key, []).append(len(progress["rollout/success_rate"]))
     names = " | ".join(f"{name}, first → last quarter" for name in COLUMNS.values())
     header = f"| task | arm | seeds | iterations | {names} | successful eval episode length, first → last eval |"
     lines = [header, "|---|---|---:|---:|" + "---:|" * (len(COLUMNS) + 1)]
-    for (task, arm), trends in rows.items():
+    for (task, label), trends in rows.items():
         cells = []
         for key in [*COLUMNS, "eval length"]:
             first = np.nanmean([trend[key][0] for trend in trends])
             last = np.nanmean([trend[key][1] for trend in trends])
             digits = 0 if key in ("rollout/mean_episode_length", "eval length") else 2
             cells.append(f"{first:.{digits}f} → {last:.{digits}f}")
-        iterations = np.mean([trend["iterations"][0] for trend in trends])
-        lines.append(f"| {task} | {ARMS[arm].label} | {len(trends)} | {iterations:.0f} | " + " | ".join(cells) + " |")
+        runs = f"{len(trends)} | {np.mean(iterations[task, label]):.0f}"
+        lines.append(f"| {task} | {label} | {runs} | " + " | ".join(cells) + " |")
     command = "python benchmarks/probes/rollout_trends.py " + " ".join(
         [str(out.relative_to(BENCHMARK_DIR.parent)), "--arms", *args.arms]
     )
