@@ -149,6 +149,35 @@ def test_the_fine_tuning_table_gives_start_end_drop_and_steps_to_reach(tmp_path)
         Suite(name="ft", tasks=(task,), reach_level=80)
 
 
+def test_the_diagnostics_table_reads_group_outcomes_and_episode_length_from_progress_csv(tmp_path):
+    from pfrl_gym.zoo.benchmark.report import write_report
+    from pfrl_gym.zoo.benchmark.runs import read_diagnostics
+
+    rows = [{"rollout/uniform_groups": 0.25, "rollout/mean_episode_length": 300}, {"rollout/uniform_groups": 0.75}]
+    rows.append({"rollout/uniform_groups": "", "rollout/mean_episode_length": 100})
+    with (tmp_path / "progress.csv").open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=["rollout/uniform_groups", "rollout/mean_episode_length"])
+        writer.writeheader()
+        writer.writerows(rows)
+    diagnostics = read_diagnostics(tmp_path)
+    assert diagnostics["rollout/uniform_groups:mean"] == pytest.approx(0.5)  # empty cells are skipped
+    assert diagnostics["rollout/mean_episode_length"] == 100 and diagnostics["rollout/uniform_groups"] == 0.75
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="diag", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0,))
+    common = {"task": task, "seed": 0, "wall_seconds": 1.0, "eval_seconds": 0.5, "success": 0.5}
+    records = {
+        RunKey(task, "bc", 0): {**common, "arm": "bc", "curve": {"steps": [5], "success": [0.5]}, "diagnostics": {}},
+        RunKey(task, "bc_grpo", 0): {
+            **common, "arm": "bc_grpo", "parent_success": 0.5, "diagnostics": diagnostics,
+            "curve": {"steps": [0, 10], "success": [0.5, 0.5]},
+        },
+    }  # fmt: skip
+    report = write_report(suite, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite diag", 0.0).read_text()
+    table = report.split("## Online diagnostics")[1]
+    assert "uniform groups (mean)" in table and "episode length (last)" in table
+    assert "| 0.50 ± 0.00 |" in table and "| 100.00 ± 0.00 |" in table
+
+
 def _read_csv(path):
     with path.open() as file:
         return list(csv.DictReader(file))

@@ -272,7 +272,9 @@ def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
 def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -> list[str]:
     columns = (
         ("rollout/all_fail_groups:mean", "all-fail groups (mean)"),
+        ("rollout/uniform_groups:mean", "uniform groups (mean)"),
         ("rollout/success_rate:mean", "rollout success (mean)"),
+        ("rollout/mean_episode_length", "episode length (last)"),
         ("progress/advantage_std:mean", "A_prog std (mean)"),
         ("progress/voc_failure", "VOC failures (last)"),
         ("progress/voc_success", "VOC successes (last)"),

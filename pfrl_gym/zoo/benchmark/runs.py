@@ -42,6 +42,8 @@ ERROR_FILE = "error.txt"
 DIAGNOSTIC_KEYS = (
     "rollout/success_rate",
     "rollout/all_fail_groups",
+    "rollout/uniform_groups",
+    "rollout/mean_episode_length",
     "progress/advantage_mean",
     "progress/advantage_std",
     "progress/voc_success",
