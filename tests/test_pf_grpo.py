@@ -424,6 +424,31 @@ def test_progress_only_in_uniform_groups(weak_bc):
         quick_model(weak_bc, progress_horizon=0)
 
 
+def test_episode_credit_gives_every_chunk_its_episode_mean(weak_bc):
+    from pfrl_gym.algos.pf_grpo import episode_progress
+
+    progress = [np.array([-1.0, 3.0, -5.0, 7.0], np.float32), np.zeros(0, np.float32), np.array([2.0], np.float32)]
+    credited = episode_progress(progress)
+    np.testing.assert_array_equal(credited[0], np.full(4, 1.0, np.float32))  # the sum (4) is kept
+    assert credited[1].size == 0 and credited[2][0] == 2.0
+    assert progress[0][1] == 3.0, "the input is not changed"
+
+    def first_iteration(**kwargs):
+        model = quick_model(weak_bc, **kwargs)
+        model.warm_up_field(50, 64, model._encoder())
+        return model.collect_and_score()
+
+    episodes, stats, per_episode, _ = first_iteration(progress_credit="episode")
+    _, _, per_chunk, _ = first_iteration()
+    group_advantage = grpo_advantages(stats.successes).reshape(-1)
+    for j in range(len(episodes)):
+        chunk_progress = per_chunk[j] - group_advantage[j]  # the same rollouts: same seeds, same start policy
+        np.testing.assert_allclose(per_episode[j], group_advantage[j] + chunk_progress.mean(), atol=1e-5)
+    assert any(np.ptp(p) > 0 for p in per_chunk) and all(np.ptp(p) < 1e-5 for p in per_episode)
+    with pytest.raises(ValueError, match="progress_credit"):
+        quick_model(weak_bc, progress_credit="step")
+
+
 def test_graded_rewards_credit_failures_by_their_closest_approach():
     successes = np.array([[True, False, False, False]])
     values = [

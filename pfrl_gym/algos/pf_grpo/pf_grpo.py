@@ -32,6 +32,7 @@ from pfrl_gym.progress.metrics import rank_correlation
 __all__ = [
     "FAILURE_GOALS",
     "LOSS_AGGREGATIONS",
+    "PROGRESS_CREDITS",
     "PROGRESS_GROUPS",
     "PROGRESS_BASELINES",
     "PROGRESS_SCALINGS",
@@ -40,6 +41,7 @@ __all__ = [
     "clipped_surrogate",
     "dense_progress",
     "dense_reward_agreement",
+    "episode_progress",
     "graded_rewards",
     "grpo_advantages",
     "shape_progress_advantages",
@@ -65,6 +67,23 @@ PROGRESS_SOURCES = ("field", "dense")
 #: the groups whose rollouts get ``A_prog``: all of them (the paper), or only those where ``A_GRPO``
 #: is 0 because every rollout succeeded or every one failed (the progress term fills GRPO's silence)
 PROGRESS_GROUPS = ("all", "uniform")
+#: the credit ``A_prog`` gives: per chunk (eq. progress_advantage, the paper), or each episode's mean over
+#: its chunks given to every chunk of it (:func:`episode_progress`): the field's ranking of whole rollouts
+#: without its chunk-to-chunk jitter
+PROGRESS_CREDITS = ("chunk", "episode")
+
+
+def episode_progress(progress: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Each episode's ``A_prog`` replaced by its mean over the episode's chunks, on every chunk.
+
+    Summed over an episode, eq. progress_advantage telescopes to ``-T + V_bar(o_T) - V_bar(o_0)``:
+    how much faster (or further) the rollout went than the field's temporal scale expects, which
+    ranks a group's rollouts the way success does (``benchmarks/probes/mixed_group_ranking.md``:
+    pairwise agreement 1.00 in mixed groups). Per chunk the same term jitters with a within-episode
+    std 5-6 times ``|A_GRPO|`` on Meta-World, which sets the sign of most chunks' advantage. The
+    episode mean keeps the first and drops the second; an episode without chunks stays empty.
+    """
+    return [np.full_like(p, p.mean()) if p.size else p.copy() for p in progress]
 
 
 def graded_rewards(successes: np.ndarray, values: Sequence[np.ndarray | None], failure_credit: float) -> np.ndarray:
@@ -279,6 +298,9 @@ class PFGRPO(IterationLearner):
         ``k > 1``: the per-chunk n-step form of :func:`~pfrl_gym.progress.advantages_from_values`).
     :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
         (``"all"``: the paper).
+    :param progress_credit: one of :data:`PROGRESS_CREDITS`: ``A_prog`` per chunk (``"chunk"``, the
+        paper) or each episode's mean on all its chunks (``"episode"``, :func:`episode_progress`),
+        applied before the baseline, scaling and clip.
     :param progress_source: one of :data:`PROGRESS_SOURCES`: the field (the method) or the env's dense
         reward (:func:`dense_progress`, an oracle diagnostic; pair it with ``progress_scaling="std"``).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
@@ -335,6 +357,7 @@ class PFGRPO(IterationLearner):
         progress_clip: float | None = None,
         failure_goal: str = "prototype",
         progress_groups: str = "all",
+        progress_credit: str = "chunk",
         progress_source: str = "field",
         progress_horizon: int = 1,
         failure_credit: float = 0.0,
@@ -386,7 +409,10 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"progress_horizon must be a positive number of chunks, got {progress_horizon!r}")
         if progress_source not in PROGRESS_SOURCES:
             raise ValueError(f"progress_source must be one of {PROGRESS_SOURCES}, got {progress_source!r}")
+        if progress_credit not in PROGRESS_CREDITS:
+            raise ValueError(f"progress_credit must be one of {PROGRESS_CREDITS}, got {progress_credit!r}")
         self.failure_goal, self.progress_groups = failure_goal, progress_groups
+        self.progress_credit = progress_credit
         self.progress_source = progress_source
         self.progress_horizon = int(progress_horizon)
         graded_rewards(np.zeros((0, 1), dtype=bool), [], failure_credit)  # checks the range
@@ -562,6 +588,8 @@ class PFGRPO(IterationLearner):
                         raw = advantages_from_values(values, steps, stride=1, horizon=self.progress_horizon)
                     if self.failure_goal == "none":
                         raw = [a if e.success else np.zeros_like(a) for a, e in zip(raw, episodes, strict=True)]
+                    if self.progress_credit == "episode":
+                        raw = episode_progress(raw)
                     metrics.update(_statistics("progress/raw_advantage", raw))
                     progress = shape_progress_advantages(
                         raw, [e.group for e in episodes], self.progress_baseline, self.progress_scaling,
