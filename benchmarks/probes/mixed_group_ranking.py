@@ -18,7 +18,11 @@ with the zoo's PF-GRPO config, after the field's warm-up, ``--batches`` iteratio
 - ``loss share of failures``: the failures' share of the surrogate's chunks in mixed groups
   (per-chunk mean aggregation), i.e. how much of a mixed group's update their A_prog steers;
 - ``within-episode std / |A_GRPO|``: the per-chunk std of A_prog inside an episode against the size of
-  the episode's A_GRPO: above 1, a chunk's sign is set by A_prog, not by the episode's outcome.
+  the episode's A_GRPO: above 1, a chunk's sign is set by A_prog, not by the episode's outcome;
+- all-success groups (A_GRPO = 0, A_prog is the whole update): ``length corr``, the rank correlation
+  over each group's rollouts between their mean A_prog and their shortness (minus episode length), and
+  ``within / between``, the mean within-episode std of A_prog over the std of the episode means across
+  the group: how much of a chunk's A_prog is the episode's ranking and how much is jitter.
 
 Writes ``benchmarks/probes/mixed_group_ranking.md``.
 """
@@ -38,6 +42,7 @@ from _report import write_report  # noqa: E402
 from pfrl_gym.algos.pf_grpo import PFGRPO, grpo_advantages  # noqa: E402
 from pfrl_gym.data import Trajectory  # noqa: E402
 from pfrl_gym.progress import advantages_from_values  # noqa: E402
+from pfrl_gym.progress.metrics import rank_correlation  # noqa: E402
 from pfrl_gym.zoo.algos import get_algo  # noqa: E402
 from pfrl_gym.zoo.config import resolve_config  # noqa: E402
 
@@ -65,7 +70,8 @@ def score_batch(model: PFGRPO) -> dict[str, list[float]]:
     progress = advantages_from_values(values, [e.num_steps for e in episodes], stride=1)
     group_advantage = grpo_advantages(stats.successes).reshape(-1)
     mixed = stats.mixed_groups
-    out: dict[str, list[float]] = {k: [] for k in ("mixed", "auc_mean", "auc_sum", "succ", "fail", "share", "ratio")}
+    keys = ("mixed", "auc_mean", "auc_sum", "succ", "fail", "share", "ratio", "length_corr", "within_between")
+    out: dict[str, list[float]] = {k: [] for k in keys}
     out["mixed"] = [float(m) for m in mixed]
     out["rate"] = [float(stats.successes.mean())]
     for group in np.flatnonzero(mixed):
@@ -79,6 +85,14 @@ def score_batch(model: PFGRPO) -> dict[str, list[float]]:
         chunks = np.array([len(progress[j]) for j in members], dtype=float)
         out["share"].append(float(sum(len(progress[j]) for j in losses) / chunks.sum()))
         out["ratio"] += [float(progress[j].std() / abs(group_advantage[j])) for j in members]
+    for group in np.flatnonzero(stats.successes.all(axis=1)):
+        members = [j for j, e in enumerate(episodes) if e.group == group]
+        means = np.array([progress[j].mean() for j in members])
+        lengths = np.array([episodes[j].num_steps for j in members], dtype=float)
+        if np.ptp(lengths) > 0 and np.ptp(means) > 0:
+            out["length_corr"].append(rank_correlation(means, -lengths))
+        if np.std(means) > 0:
+            out["within_between"].append(float(np.mean([progress[j].std() for j in members]) / np.std(means)))
     return out
 
 
@@ -91,8 +105,9 @@ def main() -> None:
     torch.set_num_threads(1)
     rows = [
         "| task | seed | rollout success | mixed | AUC mean | AUC sum | A_prog success / failure | "
-        "loss share of failures | within-episode std / abs(A_GRPO) |",
-        "|---|---:|---:|---:|---:|---:|---|---:|---:|",
+        "loss share of failures | within-episode std / abs(A_GRPO) | all-success groups: length corr | "
+        "within / between |",
+        "|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
     ]
     for task in args.tasks:
         env_id = f"pfrl_gym/MetaWorld-{task}"
@@ -112,10 +127,13 @@ def main() -> None:
             def mean(key: str, merged: dict[str, list[float]] = merged) -> float:
                 return float(np.mean(merged[key])) if merged[key] else float("nan")
 
+            def median(key: str, merged: dict[str, list[float]] = merged) -> float:
+                return float(np.median(merged[key])) if merged[key] else float("nan")
+
             rows.append(
                 f"| {task} | {seed} | {mean('rate'):.2f} | {mean('mixed'):.2f} | {mean('auc_mean'):.2f} | "
                 f"{mean('auc_sum'):.2f} | {mean('succ'):+.2f} / {mean('fail'):+.2f} | {mean('share'):.2f} | "
-                f"{np.median(merged['ratio']) if merged['ratio'] else float('nan'):.2f} |"
+                f"{median('ratio'):.2f} | {mean('length_corr'):.2f} | {median('within_between'):.2f} |"
             )
             print(rows[-1], flush=True)
     body = f"""
@@ -123,7 +141,8 @@ def main() -> None:
 
 {__doc__.split(chr(10) + chr(10), 1)[1].strip()}
 
-The last column is a median over the episodes of the mixed groups.
+``within-episode std / abs(A_GRPO)`` is a median over the episodes of the mixed groups, ``within / between``
+a median over the all-success groups; "nan": no group of that kind in the batches.
 
 {chr(10).join(rows)}
 """
