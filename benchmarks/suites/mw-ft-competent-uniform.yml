@@ -5,15 +5,14 @@
 # (benchmarks/probes/gradient_alignment.md) measured A_prog's gradient at 2-4x A_GRPO's norm and nearly orthogonal
 # to the success gradient, so in a mixed group it dilutes GRPO's unbiased episode-level credit. This suite keeps
 # A_prog only in the groups where GRPO is silent (`progress_groups: uniform`): mixed groups learn from A_GRPO alone.
-# Same tasks, seeds, BC starts and protocol as mw-ft-competent (its BC runs are reused: same fingerprint).
+# Same seeds, BC starts and protocol as mw-ft-competent (its BC runs are reused: same fingerprint). Run on its two
+# losing tasks (handle-press-side: seed 0 only; on the other three tasks no group of their starts is mixed, so
+# `uniform` is the raw A_prog there): benchmarks/mw-ft-competent-uniform/notes.md.
 description: >
   mw-ft-competent's BC -> PF-GRPO with A_prog only in groups without a GRPO signal (progress_groups: uniform).
 tasks:
-  - pfrl_gym/MetaWorld-door-lock-v3
-  - pfrl_gym/MetaWorld-door-open-v3
   - pfrl_gym/MetaWorld-handle-press-side-v3
   - pfrl_gym/MetaWorld-handle-pull-side-v3
-  - pfrl_gym/MetaWorld-handle-pull-v3
 seeds: [0, 1, 2]
 arms: [bc, bc_pf_grpo]
 demos: 10
