@@ -19,6 +19,14 @@
 # 8 tasks (mean 0.64 vs GRPO 0.67) where the paper's rule lost 6 and tied 2 (0.51 vs 0.65, 2 seeds, an
 # earlier machine): benchmarks/mw-ft-targets-none/notes.md, benchmarks/online-guards/notes.md (third pilot).
 # Not measured yet on MT10 (which inherits it) or from PF-AWR starts; ALOHA and PointReach keep the paper's.
+# On Meta-World every chunk of a rollout gets the rollout's mean A_prog (progress_credit: episode; the paper's
+# per-chunk credit is progress_credit: chunk, the class default): summed over a rollout A_prog ranks a group's
+# rollouts as success does, but chunk to chunk it jitters at 5-9x that signal (benchmarks/probes/
+# mixed_group_ranking.md). From competent BC starts (benchmarks/mw-ft-competent-episode/notes.md, 3 seeds) it
+# removed PF-GRPO's fall on handle-pull-side (0.97 vs per-chunk 0.71, GRPO 0.93) and kept door-open's speed;
+# from mw-ft's 20-80% starts (benchmarks/mw-ft-targets-none-episode/notes.md, seed 0) it ties per-chunk credit
+# and GRPO within a run's noise. Not measured on MT10. Results in benchmarks/ made before 2026-12-17 used
+# per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default.
 
 default: &default
   n_timesteps: !!float 1e5
@@ -67,6 +75,7 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   pf_updates_per_iteration: 20  # 0.56-0.77 s/iteration on CPU: +7.5-9% over a GRPO iteration (benchmarks/online_overhead.md)
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256, failure_targets: none}  # applied to a pretrained run's field too
+  progress_credit: episode  # each rollout's mean A_prog on all its chunks (see the header)
 
 pfrl_gym/MetaWorld-push-v3: *metaworld
 pfrl_gym/MetaWorld-pick-place-v3: *metaworld
