@@ -339,15 +339,20 @@ def test_episode_aggregation_weighs_every_rollout_the_same(weak_bc):
     assert weights[weights > 0].mean() == pytest.approx(1.0, rel=1e-5)
 
 
+def _first_iteration(weak_bc, **kwargs):
+    """One scored iteration of a quick PF-GRPO model from the weak BC start, after a short field warm-up.
+
+    ``quick_model`` seeds torch's sampler, so two calls draw the same rollouts whatever the advantage options.
+    """
+    model = quick_model(weak_bc, **kwargs)
+    model.warm_up_field(50, 64, model._encoder())
+    return model.collect_and_score()
+
+
 @pytest.mark.parametrize("failure_goal", ["none", "group"])
 def test_failure_goals(weak_bc, failure_goal):
-    def first_iteration(**kwargs):
-        model = quick_model(weak_bc, **kwargs)  # seeds torch's sampler: both runs draw the same rollouts
-        model.warm_up_field(50, 64, model._encoder())
-        return model.collect_and_score()
-
-    episodes, stats, advantages, _ = first_iteration(failure_goal=failure_goal)
-    _, _, prototype_advantages, _ = first_iteration()
+    episodes, stats, advantages, _ = _first_iteration(weak_bc, failure_goal=failure_goal)
+    _, _, prototype_advantages, _ = _first_iteration(weak_bc)
     group_advantage = grpo_advantages(stats.successes).reshape(-1)
     mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
     assert (~stats.successes).any(), "the weak BC start should fail some rollouts"
@@ -403,13 +408,8 @@ def test_dense_reward_agreement():
 
 
 def test_progress_only_in_uniform_groups(weak_bc):
-    def first_iteration(**kwargs):
-        model = quick_model(weak_bc, **kwargs)
-        model.warm_up_field(50, 64, model._encoder())
-        return model.collect_and_score()
-
-    episodes, stats, advantages, _ = first_iteration(progress_groups="uniform")
-    _, _, everywhere, _ = first_iteration()
+    episodes, stats, advantages, _ = _first_iteration(weak_bc, progress_groups="uniform")
+    _, _, everywhere, _ = _first_iteration(weak_bc)
     group_advantage = grpo_advantages(stats.successes).reshape(-1)
     mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
     assert mixed.any() and not mixed.all(), "the first iteration should hold a mixed and a uniform group"
@@ -433,13 +433,8 @@ def test_episode_credit_gives_every_chunk_its_episode_mean(weak_bc):
     assert credited[1].size == 0 and credited[2][0] == 2.0
     assert progress[0][1] == 3.0, "the input is not changed"
 
-    def first_iteration(**kwargs):
-        model = quick_model(weak_bc, **kwargs)
-        model.warm_up_field(50, 64, model._encoder())
-        return model.collect_and_score()
-
-    episodes, stats, per_episode, _ = first_iteration(progress_credit="episode")
-    _, _, per_chunk, _ = first_iteration()
+    episodes, stats, per_episode, _ = _first_iteration(weak_bc, progress_credit="episode")
+    _, _, per_chunk, _ = _first_iteration(weak_bc)
     group_advantage = grpo_advantages(stats.successes).reshape(-1)
     for j in range(len(episodes)):
         chunk_progress = per_chunk[j] - group_advantage[j]  # the same rollouts: same seeds, same start policy

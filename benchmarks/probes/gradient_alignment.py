@@ -33,16 +33,14 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _report import write_report  # noqa: E402
+from _start import pf_grpo_from_bc  # noqa: E402
 
 from pfrl_gym.algos.pf_grpo import PFGRPO, dense_progress, grpo_advantages, shape_progress_advantages  # noqa: E402
 from pfrl_gym.data import Trajectory  # noqa: E402
 from pfrl_gym.progress import advantages_from_values  # noqa: E402
-from pfrl_gym.zoo.algos import get_algo  # noqa: E402
-from pfrl_gym.zoo.config import resolve_config  # noqa: E402
 
 RUNS = Path(__file__).resolve().parents[1] / "mw-ft-targets-none-iter-std" / "runs"
 TASKS = ("assembly-v3", "peg-unplug-side-v3", "coffee-pull-v3", "peg-insert-side-v3")
-FRESH = 1000  # first iteration index: group seeds no run of the suite used at this budget
 LAMBDAS = (0.25, 1.0)
 
 
@@ -103,11 +101,7 @@ def main() -> None:
     ]
     for task in args.tasks:
         env_id = f"pfrl_gym/MetaWorld-{task}"
-        config = resolve_config(get_algo("pf_grpo"), env_id).hyperparams
-        params = {k: v for k, v in config.items() if k not in ("policy", "policy_kwargs")}
-        model = PFGRPO.from_pretrained(bc_model(task), env_id, seed=0, **params)
-        model.warm_up_field(model.field_warmup_updates, model.pf_batch_size, model._encoder())
-        model.iteration = FRESH
+        model = pf_grpo_from_bc(bc_model(task), env_id, seed=0)
         batches = [batch_gradients(model) for _ in range(args.batches)]
         model.group_env.close()
         pairs = list(itertools.permutations(range(args.batches), 2))

@@ -38,17 +38,15 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _report import write_report  # noqa: E402
+from _start import pf_grpo_from_bc  # noqa: E402
 
 from pfrl_gym.algos.pf_grpo import PFGRPO, grpo_advantages  # noqa: E402
 from pfrl_gym.data import Trajectory  # noqa: E402
 from pfrl_gym.progress import advantages_from_values  # noqa: E402
 from pfrl_gym.progress.metrics import rank_correlation  # noqa: E402
-from pfrl_gym.zoo.algos import get_algo  # noqa: E402
-from pfrl_gym.zoo.config import resolve_config  # noqa: E402
 
 RUNS = Path(__file__).resolve().parents[1] / "mw-ft-competent" / "runs"
 TASKS = ("handle-pull-side-v3", "handle-press-side-v3", "door-open-v3", "handle-pull-v3")
-FRESH = 1000  # first iteration index: group seeds no run of the suite used at its budget
 
 
 def bc_model(task: str, seed: int) -> Path:
@@ -111,12 +109,8 @@ def main() -> None:
     ]
     for task in args.tasks:
         env_id = f"pfrl_gym/MetaWorld-{task}"
-        config = resolve_config(get_algo("pf_grpo"), env_id).hyperparams
-        params = {k: v for k, v in config.items() if k not in ("policy", "policy_kwargs")}
         for seed in args.seeds:
-            model = PFGRPO.from_pretrained(bc_model(task, seed), env_id, seed=seed, **params)
-            model.warm_up_field(model.field_warmup_updates, model.pf_batch_size, model._encoder())
-            model.iteration = FRESH
+            model = pf_grpo_from_bc(bc_model(task, seed), env_id, seed=seed)
             merged: dict[str, list[float]] = {}
             for _ in range(args.batches):
                 batch = score_batch(model)
