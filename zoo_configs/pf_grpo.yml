@@ -24,8 +24,8 @@
 # rollouts as success does, but chunk to chunk it jitters at 5-9x that signal (benchmarks/probes/
 # mixed_group_ranking.md). From competent BC starts (benchmarks/mw-ft-competent-episode/notes.md, 3 seeds) it
 # removed PF-GRPO's fall on handle-pull-side (0.97 vs per-chunk 0.71, GRPO 0.93) and kept door-open's speed;
-# from mw-ft's 20-80% starts (benchmarks/mw-ft-targets-none-episode/notes.md, seed 0) it ties per-chunk credit
-# and GRPO within a run's noise. Not measured on MT10. Results in benchmarks/ made before 2026-12-17 used
+# from mw-ft's 20-80% starts (benchmarks/mw-ft-targets-none-episode/notes.md, 2 seeds) it is 0.63 vs per-chunk
+# 0.615 and GRPO 0.67: no worse than per-chunk credit, still below GRPO. Not measured on MT10. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default.
 
 default: &default
