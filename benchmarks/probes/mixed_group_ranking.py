@@ -59,6 +59,11 @@ def pair_auc(success_scores: list[float], failure_scores: list[float]) -> list[f
     return [float(s > f) + 0.5 * float(s == f) for s in success_scores for f in failure_scores]
 
 
+def _summary(values: list[float], statistic) -> float:
+    """``statistic`` of ``values``; NaN when there are none (no group of that kind in the batches)."""
+    return float(statistic(values)) if values else float("nan")
+
+
 def score_batch(model: PFGRPO) -> dict[str, list[float]]:
     """One iteration's rollouts scored as PF-GRPO scores them; per-pair and per-episode statistics."""
     episodes, stats, _, _ = model.collect_and_score()
@@ -118,16 +123,12 @@ def main() -> None:
                     merged.setdefault(key, []).extend(value)
             model.group_env.close()
 
-            def mean(key: str, merged: dict[str, list[float]] = merged) -> float:
-                return float(np.mean(merged[key])) if merged[key] else float("nan")
-
-            def median(key: str, merged: dict[str, list[float]] = merged) -> float:
-                return float(np.median(merged[key])) if merged[key] else float("nan")
-
+            mean = {key: _summary(values, np.mean) for key, values in merged.items()}
+            median = {key: _summary(values, np.median) for key, values in merged.items()}
             rows.append(
-                f"| {task} | {seed} | {mean('rate'):.2f} | {mean('mixed'):.2f} | {mean('auc_mean'):.2f} | "
-                f"{mean('auc_sum'):.2f} | {mean('succ'):+.2f} / {mean('fail'):+.2f} | {mean('share'):.2f} | "
-                f"{median('ratio'):.2f} | {mean('length_corr'):.2f} | {median('within_between'):.2f} |"
+                f"| {task} | {seed} | {mean['rate']:.2f} | {mean['mixed']:.2f} | {mean['auc_mean']:.2f} | "
+                f"{mean['auc_sum']:.2f} | {mean['succ']:+.2f} / {mean['fail']:+.2f} | {mean['share']:.2f} | "
+                f"{median['ratio']:.2f} | {mean['length_corr']:.2f} | {median['within_between']:.2f} |"
             )
             print(rows[-1], flush=True)
     body = f"""

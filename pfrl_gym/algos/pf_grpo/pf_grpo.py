@@ -80,7 +80,7 @@ def episode_progress(progress: Sequence[np.ndarray]) -> list[np.ndarray]:
     how much faster (or further) the rollout went than the field's temporal scale expects, which
     ranks a group's rollouts the way success does (``benchmarks/probes/mixed_group_ranking.md``:
     pairwise agreement 1.00 in mixed groups). Per chunk the same term jitters with a within-episode
-    std 5-6 times ``|A_GRPO|`` on Meta-World, which sets the sign of most chunks' advantage. The
+    std 6.4 times ``|A_GRPO|`` on Meta-World handle-pull-side, which sets the sign of most chunks' advantage. The
     episode mean keeps the first and drops the second; an episode without chunks stays empty.
     """
     return [np.full_like(p, p.mean()) if p.size else p.copy() for p in progress]
