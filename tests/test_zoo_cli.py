@@ -20,7 +20,7 @@ from stable_baselines3.common.save_util import load_from_zip_file
 
 from pfrl_gym.zoo import cli
 from pfrl_gym.zoo.algos import ALGORITHMS, get_algo, register_with_rl_zoo
-from pfrl_gym.zoo.config import config_dir, resolve_config
+from pfrl_gym.zoo.config import config_dir, config_entry_key, resolve_config
 from pfrl_gym.zoo.envs import EVAL_SEED_BASE, evaluation_seeds
 from pfrl_gym.zoo.errors import ZooError
 
@@ -379,11 +379,30 @@ def test_registry_matches_cli_and_rl_zoo():
 @pytest.mark.parametrize("algo", sorted(ALGORITHMS))
 def test_every_zoo_config_entry_is_valid(algo):
     table = yaml.safe_load((config_dir() / f"{algo}.yml").read_text())
-    assert "default" in table and ENV in table and "pfrl_gym/MetaWorld-peg-insert-side-v3" in table
+    assert "default" in table and ENV in table
+    assert config_entry_key(table, "pfrl_gym/MetaWorld-peg-insert-side-v3") == "pfrl_gym/MetaWorld-*-v3"
     for env_id in table:
         config = resolve_config(get_algo(algo), env_id)
         assert config.n_timesteps > 0
         assert (config.chunk_size is not None) == get_algo(algo).chunked
+
+
+def test_config_entries_resolve_exact_id_then_pattern_then_default(tmp_path):
+    table = {"default": {}, "pfrl_gym/MetaWorld-*-v3": {}, "pfrl_gym/MetaWorld-MT10-v3": {}}
+    assert config_entry_key(table, "pfrl_gym/MetaWorld-MT10-v3") == "pfrl_gym/MetaWorld-MT10-v3"
+    assert config_entry_key(table, "pfrl_gym/MetaWorld-basketball-v3") == "pfrl_gym/MetaWorld-*-v3"
+    assert config_entry_key(table, "pfrl_gym/PointReach-v0") == "default"
+    assert config_entry_key({"pfrl_gym/MetaWorld-*-v3": {}}, "pfrl_gym/PointReach-v0") is None
+    # a Meta-World task no config names gets the tuned Meta-World entry, not the generic default
+    ppo = resolve_config(get_algo("ppo"), "pfrl_gym/MetaWorld-basketball-v3")
+    assert ppo.env_kwargs == {"reward_type": "dense"} and ppo.source.endswith("ppo.yml:pfrl_gym/MetaWorld-*-v3")
+    assert resolve_config(get_algo("pf_grpo"), "pfrl_gym/MetaWorld-basketball-v3").hyperparams["progress_credit"] == (
+        "episode"
+    )
+    conf = tmp_path / "only_metaworld.yml"
+    conf.write_text('"pfrl_gym/MetaWorld-*-v3": {n_timesteps: 10}\n')
+    with pytest.raises(ZooError, match="no pattern matching it and no 'default' entry"):
+        resolve_config(get_algo("ppo"), "pfrl_gym/PointReach-v0", conf_file=conf)
 
 
 def test_cli_env_kwargs_override_config_entries():

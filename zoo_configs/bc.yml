@@ -34,7 +34,8 @@ pfrl_gym/PointReach-v0:
   policy_kwargs: {trunk: mlp, mlp_hidden: [512, 512]}
   field_kwargs: {hidden_dim: 256}
 
-pfrl_gym/MetaWorld-reach-v3: &metaworld
+# every Meta-World task (a pattern: an entry for an exact id, like MT10 below, wins over it)
+"pfrl_gym/MetaWorld-*-v3": &metaworld
   n_timesteps: 3000      # the PF-AWR budget, for the comparison (benchmarks/imitation.md)
   policy: ChunkedPolicy
   chunk_size: 5
@@ -44,16 +45,6 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   learning_rate: !!float 3e-4
   policy_kwargs: {trunk: mlp, mlp_hidden: [512, 512]}
   field_kwargs: {hidden_dim: 256}
-
-pfrl_gym/MetaWorld-push-v3: *metaworld
-pfrl_gym/MetaWorld-pick-place-v3: *metaworld
-pfrl_gym/MetaWorld-door-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
-pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
-pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
-pfrl_gym/MetaWorld-window-open-v3: *metaworld
-pfrl_gym/MetaWorld-window-close-v3: *metaworld
 
 pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: one instruction-conditioned policy on all ten tasks
   <<: *metaworld

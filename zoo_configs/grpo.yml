@@ -43,7 +43,8 @@ pfrl_gym/PointReach-v0:
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}
 
-pfrl_gym/MetaWorld-reach-v3: &metaworld
+# every Meta-World task (a pattern: an entry for an exact id, like MT10 below, wins over it)
+"pfrl_gym/MetaWorld-*-v3": &metaworld
   n_timesteps: !!float 1e5  # the same budget as PF-GRPO, for the comparison
   policy: ChunkedPolicy
   chunk_size: 5
@@ -57,16 +58,6 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   pf_updates_per_iteration: 20
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}
-
-pfrl_gym/MetaWorld-push-v3: *metaworld
-pfrl_gym/MetaWorld-pick-place-v3: *metaworld
-pfrl_gym/MetaWorld-door-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
-pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
-pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
-pfrl_gym/MetaWorld-window-open-v3: *metaworld
-pfrl_gym/MetaWorld-window-close-v3: *metaworld
 
 pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration are one per task
   <<: *metaworld

@@ -60,7 +60,8 @@ pfrl_gym/PointReach-v0:
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256}
 
-pfrl_gym/MetaWorld-reach-v3: &metaworld
+# every Meta-World task (a pattern: an entry for an exact id, like MT10 below, wins over it)
+"pfrl_gym/MetaWorld-*-v3": &metaworld
   n_timesteps: !!float 1e5  # door-open from PF-AWR: 0.76 -> 1.00 in about a minute (GRPO: 0.64), measured at lr 1e-4
   policy: ChunkedPolicy
   chunk_size: 5
@@ -76,16 +77,6 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256, failure_targets: none}  # applied to a pretrained run's field too
   progress_credit: episode  # each rollout's mean A_prog on all its chunks (see the header)
-
-pfrl_gym/MetaWorld-push-v3: *metaworld
-pfrl_gym/MetaWorld-pick-place-v3: *metaworld
-pfrl_gym/MetaWorld-door-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
-pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
-pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
-pfrl_gym/MetaWorld-window-open-v3: *metaworld
-pfrl_gym/MetaWorld-window-close-v3: *metaworld
 
 pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration are one per task
   <<: *metaworld

@@ -21,9 +21,9 @@ pfrl_gym/PointReach-v0:
 
 # NOT measured here (1e6 env steps take hours on 2 cores): common starting values, so that the
 # baselines run on the same tasks and env kwargs.
-# Meta-World v3 (MT10 tasks), Meta-World's dense shaped reward (reward_type: dense, in [0, 10]),
+# Meta-World v3, every task (one pattern entry), Meta-World's dense shaped reward (reward_type: dense, in [0, 10]),
 # 500-step episodes that end at success.
-pfrl_gym/MetaWorld-reach-v3: &metaworld
+"pfrl_gym/MetaWorld-*-v3": &metaworld
   n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_envs: 4
@@ -36,17 +36,3 @@ pfrl_gym/MetaWorld-reach-v3: &metaworld
   ent_coef: 0.0
   policy_kwargs: {net_arch: [256, 256]}
   env_kwargs: {reward_type: dense}
-
-pfrl_gym/MetaWorld-push-v3: *metaworld
-pfrl_gym/MetaWorld-pick-place-v3: *metaworld
-pfrl_gym/MetaWorld-door-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-open-v3: *metaworld
-pfrl_gym/MetaWorld-drawer-close-v3: *metaworld
-pfrl_gym/MetaWorld-button-press-topdown-v3: *metaworld
-pfrl_gym/MetaWorld-peg-insert-side-v3: *metaworld
-pfrl_gym/MetaWorld-window-open-v3: *metaworld
-pfrl_gym/MetaWorld-window-close-v3: *metaworld
-# the benchmark suite mw-dev (zoo_configs/benchmarks.yml) tasks that are not in MT10
-pfrl_gym/MetaWorld-assembly-v3: *metaworld
-pfrl_gym/MetaWorld-shelf-place-v3: *metaworld
-pfrl_gym/MetaWorld-pick-place-wall-v3: *metaworld

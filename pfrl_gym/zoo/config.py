@@ -1,11 +1,12 @@
 """Hyperparameters of a run: read ``zoo_configs/<algo>.yml``, apply ``-params``, check every key.
 
-A config file maps env ids (and ``default``, used for any other env) to entries in
-rl-zoo's format: constructor arguments of the algorithm plus the zoo-level keys of
-:data:`ZOO_KEYS`, which the command line consumes itself. YAML anchors and merge keys
-(``<<: *base``) share values between entries. Values as rl-zoo reads them:
-``lin_<x>`` for a linear schedule of ``learning_rate``/``clip_range``, and
-``policy_kwargs`` either a mapping or an rl-zoo string such as ``"dict(net_arch=[64, 64])"``.
+A config file maps env ids to entries in rl-zoo's format; a key may also be a shell-style
+pattern of ids (``pfrl_gym/MetaWorld-*-v3``: every Meta-World task), and ``default`` serves any
+other env (:func:`config_entry_key` gives the order). An entry holds constructor arguments of the
+algorithm plus the zoo-level keys of :data:`ZOO_KEYS`, which the command line consumes itself.
+YAML anchors and merge keys (``<<: *base``) share values between entries. Values as rl-zoo reads
+them: ``lin_<x>`` for a linear schedule of ``learning_rate``/``clip_range``, and ``policy_kwargs``
+either a mapping or an rl-zoo string such as ``"dict(net_arch=[64, 64])"``.
 
 Every key is checked against the algorithm's constructor, so a typo is an error
 naming the closest valid key, never a silently ignored setting.
@@ -14,6 +15,7 @@ naming the closest valid key, never a silently ignored setting.
 from __future__ import annotations
 
 import difflib
+import fnmatch
 import inspect
 import os
 from collections.abc import Mapping
@@ -34,6 +36,7 @@ __all__ = [
     "RunConfig",
     "ZOO_KEYS",
     "config_dir",
+    "config_entry_key",
     "constructor_keys",
     "model_kwargs",
     "resolve_config",
@@ -90,6 +93,22 @@ def _read_table(path: Path) -> dict[str, dict[str, Any]]:
     if not isinstance(table, dict) or not all(isinstance(entry, dict) for entry in table.values()):
         raise ZooError(f"{path} must map env ids (and 'default') to mappings of hyperparameters")
     return table
+
+
+def config_entry_key(table: Mapping[str, Any], env_id: str) -> str | None:
+    """The key of ``table`` whose entry configures ``env_id``: the id itself, else the first pattern
+    (a key with ``*``, ``?`` or ``[``, matched as :func:`fnmatch.fnmatchcase` does) in file order that
+    matches it, else ``default``; ``None`` when none of them is there.
+
+    A family pattern keeps a tuned entry from silently falling back to ``default`` for a task the file
+    does not name (a Meta-World task outside MT10 getting PPO's sparse-reward defaults, say).
+    """
+    if env_id in table:
+        return env_id
+    for key in table:
+        if any(char in key for char in "*?[") and fnmatch.fnmatchcase(env_id, key):
+            return key
+    return _DEFAULT_KEY if _DEFAULT_KEY in table else None
 
 
 @dataclass
@@ -244,7 +263,7 @@ def resolve_config(
     env_kwargs: Mapping[str, Any] | None = None,
     n_timesteps: int | None = None,
 ) -> RunConfig:
-    """The run's config: the env's entry (or ``default``), then ``-params``, ``--env-kwargs`` and ``-n``.
+    """The run's config: the env's entry (:func:`config_entry_key`), then ``-params``, ``--env-kwargs`` and ``-n``.
 
     ``--env-kwargs`` entries replace the config's entries of the same name (the others stay).
 
@@ -252,9 +271,11 @@ def resolve_config(
     """
     path = _config_path(spec, conf_file)
     table = _read_table(path)
-    key = env_id if env_id in table else _DEFAULT_KEY
-    if key not in table:
-        raise ZooError(f"{path} has no entry for {env_id} and no 'default' entry; add one or pass -conf")
+    key = config_entry_key(table, env_id)
+    if key is None:
+        raise ZooError(
+            f"{path} has no entry for {env_id}, no pattern matching it and no 'default' entry; add one or pass -conf"
+        )
     entry = dict(table[key])
     _check_keys(spec, entry, f"{path.name}:{key}")
     overrides = dict(overrides or {})
