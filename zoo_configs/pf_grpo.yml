@@ -18,15 +18,19 @@
 # mw-ft, seed 0, side by side with GRPO from the same BC starts, this PF-GRPO won 1, tied 4 and lost 3 of
 # 8 tasks (mean 0.64 vs GRPO 0.67) where the paper's rule lost 6 and tied 2 (0.51 vs 0.65, 2 seeds, an
 # earlier machine): benchmarks/mw-ft-targets-none/notes.md, benchmarks/online-guards/notes.md (third pilot).
-# Not measured yet on MT10 (which inherits it) or from PF-AWR starts; ALOHA and PointReach keep the paper's.
+# Not measured from PF-AWR starts; MT10 inherits it (benchmarks/mt10/notes.md); ALOHA and PointReach keep the paper's.
 # On Meta-World every chunk of a rollout gets the rollout's mean A_prog (progress_credit: episode; the paper's
 # per-chunk credit is progress_credit: chunk, the class default): summed over a rollout A_prog ranks a group's
 # rollouts as success does, but chunk to chunk it jitters at 5-9x that signal (benchmarks/probes/
 # mixed_group_ranking.md). From competent BC starts (benchmarks/mw-ft-competent-episode/notes.md, 3 seeds) it
 # removed PF-GRPO's fall on handle-pull-side (0.97 vs per-chunk 0.71, GRPO 0.93) and kept door-open's speed;
 # from mw-ft's 20-80% starts (benchmarks/mw-ft-targets-none-episode/notes.md, 2 seeds) it is 0.63 vs per-chunk
-# 0.615 and GRPO 0.67: no worse than per-chunk credit, still below GRPO. Not measured on MT10. Results in benchmarks/ made before 2026-12-17 used
-# per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default.
+# 0.615 and GRPO 0.67: no worse than per-chunk credit, still below GRPO. Neither a group baseline on top of it
+# (0.636, benchmarks/mw-ft-targets-none-episode-group/notes.md) nor the per-rollout surrogate mean
+# (loss_aggregation: episode, benchmarks/mw-ft-targets-none-seqmean/notes.md) did better, so both stay off.
+# MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
+# per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
+# pattern, so every Meta-World task gets these settings, not only the ones this file names.
 
 default: &default
   n_timesteps: !!float 1e5
