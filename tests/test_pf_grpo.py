@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -14,7 +15,13 @@ from stable_baselines3.common.logger import Logger
 
 from pfrl_gym.algos.groups import GroupEpisode, make_group_vec_env
 from pfrl_gym.algos.pf_awr import PFAWR
-from pfrl_gym.algos.pf_grpo import PFGRPO, dense_reward_agreement, graded_rewards, grpo_advantages
+from pfrl_gym.algos.pf_grpo import (
+    PFGRPO,
+    dense_levels,
+    dense_reward_agreement,
+    graded_rewards,
+    grpo_advantages,
+)
 from pfrl_gym.data import Trajectory
 from pfrl_gym.wrappers.action_chunk import ActionChunkWrapper
 
@@ -456,6 +463,19 @@ def test_graded_rewards_credit_failures_by_their_closest_approach():
     np.testing.assert_array_equal(graded_rewards(successes, values, 0.0), successes.astype(float))
     with pytest.raises(ValueError, match="failure_credit"):
         graded_rewards(successes, values, 1.0)
+
+
+def test_dense_levels_credit_failures_against_the_best_approach_of_the_iteration():
+    episodes = [SimpleNamespace(rewards=np.array(r, dtype=np.float32)) for r in ([1, 5, 10], [2, 6, 4], [3, 2, 1])]
+    levels, goal_level = dense_levels(episodes)
+    assert goal_level == 10.0
+    successes = np.array([[True, False, False]])
+    # (6 - 2) / (10 - 2) of the way at best -> 0.5 * 0.5; the third never rose above its start -> 0
+    np.testing.assert_allclose(graded_rewards(successes, levels, 0.5, goal_level), [[1.0, 0.25, 0.0]])
+    with pytest.raises(ValueError, match="sparse reward"):
+        dense_levels([SimpleNamespace(rewards=np.zeros(3, dtype=np.float32))] * 2)
+    with pytest.raises(ValueError, match="env rewards"):
+        dense_levels([SimpleNamespace(rewards=None)])
 
 
 def test_failure_credit_gives_all_fail_groups_a_signal(weak_bc):

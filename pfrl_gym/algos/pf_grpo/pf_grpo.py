@@ -39,6 +39,7 @@ __all__ = [
     "PROGRESS_SOURCES",
     "PFGRPO",
     "clipped_surrogate",
+    "dense_levels",
     "dense_progress",
     "dense_reward_agreement",
     "episode_progress",
@@ -86,18 +87,26 @@ def episode_progress(progress: Sequence[np.ndarray]) -> list[np.ndarray]:
     return [np.full_like(p, p.mean()) if p.size else p.copy() for p in progress]
 
 
-def graded_rewards(successes: np.ndarray, values: Sequence[np.ndarray | None], failure_credit: float) -> np.ndarray:
-    """Trajectory rewards for eq. grpo with partial credit for failures, from the field's values.
+def graded_rewards(
+    successes: np.ndarray,
+    levels: Sequence[np.ndarray | None],
+    failure_credit: float,
+    goal_level: float = 0.0,
+) -> np.ndarray:
+    """Trajectory rewards for eq. grpo with partial credit for failures, from a progress level.
 
     ``R_i = 1`` for a success and ``failure_credit * c_i`` for a failure, where
-    ``c_i = clip((max_t V_bar_t - V_bar_0) / -V_bar_0, 0, 1)`` is the share of the start's distance
-    to the goal (the task prototype) that the rollout had covered at its closest approach. With
-    ``failure_credit < 1`` no failure outranks a success; a group whose rollouts all failed then
-    still has a GRPO signal, ranking its failures by how near they came. A failure without values
-    (no prototype yet) gets 0.
+    ``c_i = clip((max_t L_t - L_0) / (goal_level - L_0), 0, 1)`` is the share of the way from the
+    start's level to the goal's that the rollout had covered at its closest approach. For the field
+    the level is ``V_bar`` toward the task prototype and the goal's level is 0; for the dense-reward
+    oracle (``progress_source="dense"``) it is the env's reward and the goal's level the best any
+    rollout of the iteration reached (:func:`dense_levels`). With ``failure_credit < 1`` no failure
+    outranks a success; a group whose rollouts all failed then still has a GRPO signal, ranking its
+    failures by how near they came. A failure without levels (no prototype yet) gets 0.
 
     :param successes: ``(n_groups, group_size)`` binary rewards.
-    :param values: ``V_bar`` along each rollout (:meth:`~pfrl_gym.progress.ProgressField.trajectory_values`),
+    :param levels: the level along each rollout (``V_bar`` from
+        :meth:`~pfrl_gym.progress.ProgressField.trajectory_values`, or :func:`dense_levels`),
         group-major like ``successes.ravel()``.
     """
     if not 0.0 <= failure_credit < 1.0:
@@ -106,15 +115,44 @@ def graded_rewards(successes: np.ndarray, values: Sequence[np.ndarray | None], f
         )
     rewards = np.asarray(successes, dtype=np.float64).copy()
     flat = rewards.reshape(-1)
-    if len(values) != flat.size:
-        raise ValueError(f"{flat.size} rollouts but {len(values)} value sequences")
-    for j, trajectory_values in enumerate(values):
-        if flat[j] or trajectory_values is None or len(trajectory_values) < 2:
+    if len(levels) != flat.size:
+        raise ValueError(f"{flat.size} rollouts but {len(levels)} level sequences")
+    for j, trajectory_levels in enumerate(levels):
+        if flat[j] or trajectory_levels is None or len(trajectory_levels) < 2:
             continue
-        start = float(trajectory_values[0])
-        covered = (float(np.max(trajectory_values)) - start) / max(-start, 1e-6)
+        start = float(trajectory_levels[0])
+        covered = (float(np.max(trajectory_levels)) - start) / max(goal_level - start, 1e-6)
         flat[j] = failure_credit * float(np.clip(covered, 0.0, 1.0))
     return rewards
+
+
+def dense_levels(episodes: Sequence[GroupEpisode]) -> tuple[list[np.ndarray], float]:
+    """The oracle's progress level of every rollout for :func:`graded_rewards`, and the goal's level.
+
+    The level of a decision step is the env's dense reward over its chunk (Meta-World's is a level
+    of task progress, a function of the state); the goal's level is the highest any rollout of the
+    iteration reached, so a failure's credit is the share of the best approach it matched.
+    Privileged information, as :func:`dense_progress`: it says what ranking failures could add if
+    the field ranked them as well as the env's own shaping does.
+    """
+    levels = [np.asarray(_dense_rewards(e), dtype=np.float64) for e in episodes]
+    _require_shaped(levels, constant=all(np.ptp(level) == 0 for level in levels if level.size))
+    reached = [float(level.max()) for level in levels if level.size]
+    return levels, max(reached, default=0.0)
+
+
+def _dense_rewards(episode: GroupEpisode) -> np.ndarray:
+    if episode.rewards is None:
+        raise ValueError("progress_source='dense' needs the rollouts' env rewards; this group env records none")
+    return episode.rewards
+
+
+def _require_shaped(rewards: Sequence[np.ndarray], constant: bool) -> None:
+    if constant:
+        raise ValueError(
+            "progress_source='dense' got rollouts whose env reward never changes (a sparse reward): the "
+            "oracle needs an env with a dense, shaped reward such as Meta-World's"
+        )
 
 
 def dense_progress(episodes: Sequence[GroupEpisode]) -> list[np.ndarray]:
@@ -129,15 +167,9 @@ def dense_progress(episodes: Sequence[GroupEpisode]) -> list[np.ndarray]:
     """
     progress = []
     for episode in episodes:
-        if episode.rewards is None:
-            raise ValueError("progress_source='dense' needs the rollouts' env rewards; this group env records none")
-        rewards = np.asarray(episode.rewards, dtype=np.float64)
+        rewards = np.asarray(_dense_rewards(episode), dtype=np.float64)
         progress.append(np.diff(rewards, prepend=rewards[:1]))
-    if not any(p.any() for p in progress):
-        raise ValueError(
-            "progress_source='dense' got rollouts whose env reward never changes (a sparse reward): the "
-            "oracle needs an env with a dense, shaped reward such as Meta-World's"
-        )
+    _require_shaped(progress, constant=not any(p.any() for p in progress))
     return progress
 
 
@@ -292,8 +324,9 @@ class PFGRPO(IterationLearner):
         (``"prototype"``: the paper).
     :param failure_credit: ``kappa`` in ``[0, 1)``: a failed rollout's trajectory reward becomes
         ``kappa`` times the share of the way to the goal it covered (:func:`graded_rewards`), so
-        all-fail groups get a GRPO signal; 0 (the paper): binary success. Needs the field trained
-        (``lambda_prog != 0`` or ``train_field=True``).
+        all-fail groups get a GRPO signal; 0 (the paper): binary success. The share comes from the
+        field's values (it needs the field trained: ``lambda_prog != 0`` or ``train_field=True``),
+        or with ``progress_source="dense"`` from the env's dense reward (:func:`dense_levels`).
     :param progress_horizon: chunks the progress advantage is measured over (1: eq. progress_advantage;
         ``k > 1``: the per-chunk n-step form of :func:`~pfrl_gym.progress.advantages_from_values`).
     :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
@@ -302,7 +335,8 @@ class PFGRPO(IterationLearner):
         paper) or each episode's mean on all its chunks (``"episode"``, :func:`episode_progress`),
         applied before the baseline, scaling and clip.
     :param progress_source: one of :data:`PROGRESS_SOURCES`: the field (the method) or the env's dense
-        reward (:func:`dense_progress`, an oracle diagnostic; pair it with ``progress_scaling="std"``).
+        reward (an oracle diagnostic), for the per-chunk term (:func:`dense_progress`; pair it with
+        ``progress_scaling="std"``) and for ``failure_credit`` (:func:`dense_levels`).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
@@ -601,8 +635,12 @@ class PFGRPO(IterationLearner):
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
                 metrics.update(dense_reward_agreement(episodes, values))
         rewards = stats.successes
-        if self.failure_credit > 0 and values is not None:
-            rewards = graded_rewards(stats.successes, values, self.failure_credit)
+        if self.failure_credit > 0 and (values is not None or self.progress_source == "dense"):
+            if self.progress_source == "dense":
+                levels, goal_level = dense_levels(episodes)
+                rewards = graded_rewards(stats.successes, levels, self.failure_credit, goal_level)
+            else:
+                rewards = graded_rewards(stats.successes, values, self.failure_credit)
             failed = ~stats.successes
             metrics["rollout/failure_credit_mean"] = float(rewards[failed].mean()) if failed.any() else 0.0
             metrics["rollout/groups_with_signal"] = float((rewards.std(axis=1) > 0).mean())
