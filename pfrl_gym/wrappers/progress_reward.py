@@ -195,13 +195,13 @@ class ProgressShaper:
             snapshot = self._field_snapshot = FieldSnapshot(field)
         return snapshot
 
-    @torch.no_grad()
     def _values(self, states: np.ndarray, env_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``V_bar(o, g)`` for one state per listed env, and whether a goal exists for it.
 
         The one-env form reads a CPU metric field through its numpy snapshot
         (:mod:`pfrl_gym.progress.numpy_head`): the torch head's values to float32 rounding, without
-        torch's per-operator cost at one row per step.
+        torch's per-operator cost at one row per step (nor a ``no_grad`` context's, about 4 us,
+        which only the torch branches enter).
         """
         field = self._ensure_field(states.shape[1])
         if states.shape[1] != field.feature_dim:
@@ -223,9 +223,10 @@ class ProgressShaper:
         if field.prototype_ready(self.task):
             task_index = field.task_index(self.task)
             if snapshot is None:
-                prototype = field.prototypes.get(task_index)
-                z = field.target_head.embed(torch.as_tensor(states, device=field.device))
-                values = field.target_head.score(z, prototype).cpu().numpy().astype(np.float32)
+                with torch.no_grad():
+                    prototype = field.prototypes.get(task_index)
+                    z = field.target_head.embed(torch.as_tensor(states, device=field.device))
+                    values = field.target_head.score(z, prototype).cpu().numpy().astype(np.float32)
             else:
                 values = snapshot.value(snapshot.embed(states), snapshot.prototype(task_index)).astype(np.float32)
             ready[:] = True
