@@ -64,6 +64,23 @@ def test_grpo_advantage_is_zero_for_uniform_groups():
     np.testing.assert_allclose(advantages[2:].mean(axis=1), 0.0, atol=1e-6)
 
 
+def test_advantage_normalizations_scale_groups_as_documented():
+    # a group split by success, an all-fail group whose graded failures differ by a hair, a uniform group
+    rewards = np.array([[1.0, 0.0, 0.0, 0.0], [0.31, 0.30, 0.30, 0.30], [0.0, 0.0, 0.0, 0.0]])
+    per_group = grpo_advantages(rewards, "group")
+    np.testing.assert_allclose(per_group[0], per_group[1], rtol=1e-3)  # the hair weighs as much as a success
+    per_iteration = grpo_advantages(rewards, "iteration")
+    signal = per_iteration[:2]
+    np.testing.assert_allclose(signal.std(), 1.0, rtol=1e-4)  # unit scale over the groups with a signal
+    np.testing.assert_allclose(per_iteration[1] / per_iteration[0], 0.01, rtol=1e-3)  # each at its own spread
+    np.testing.assert_allclose(grpo_advantages(rewards, "none")[0], [0.75, -0.25, -0.25, -0.25], rtol=1e-6)
+    for normalization in ("group", "iteration", "none"):
+        np.testing.assert_array_equal(grpo_advantages(rewards, normalization)[2], 0.0)
+        np.testing.assert_allclose(grpo_advantages(rewards, normalization).mean(axis=1), 0.0, atol=1e-6)
+    with pytest.raises(ValueError, match="advantage normalization"):
+        grpo_advantages(rewards, "batch")
+
+
 def test_groups_share_starts_and_runs_are_deterministic(weak_bc):
     def run():
         # sampling draws from torch's global generator, which the constructor seeds (as in SB3)

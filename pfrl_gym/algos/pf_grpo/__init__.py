@@ -1,6 +1,7 @@
 """PF-GRPO (online PF-RL); ``lambda_prog=0`` is plain GRPO."""
 
 from pfrl_gym.algos.pf_grpo.pf_grpo import (
+    ADVANTAGE_NORMALIZATIONS,
     FAILURE_GOALS,
     LOSS_AGGREGATIONS,
     PFGRPO,
@@ -20,6 +21,7 @@ from pfrl_gym.algos.pf_grpo.pf_grpo import (
 )
 
 __all__ = [
+    "ADVANTAGE_NORMALIZATIONS",
     "FAILURE_GOALS",
     "LOSS_AGGREGATIONS",
     "PROGRESS_BASELINES",

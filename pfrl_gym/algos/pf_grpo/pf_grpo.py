@@ -30,6 +30,7 @@ from pfrl_gym.progress import ProgressField, advantages_from_values
 from pfrl_gym.progress.metrics import rank_correlation
 
 __all__ = [
+    "ADVANTAGE_NORMALIZATIONS",
     "FAILURE_GOALS",
     "LOSS_AGGREGATIONS",
     "PROGRESS_CREDITS",
@@ -57,6 +58,9 @@ PROGRESS_SCALINGS = ("none", "std")
 #: how the surrogate is averaged: over chunks (every decision counts once, DAPO's token-level mean),
 #: or per episode first (every rollout counts once whatever its length, GRPO's sequence mean)
 LOSS_AGGREGATIONS = ("chunk", "episode")
+#: what scales ``A_GRPO`` after each group's mean is subtracted (:func:`grpo_advantages`): the group's own
+#: reward std (eq. sim_advantage), the std over the iteration's group-centred rewards, or nothing (Dr. GRPO)
+ADVANTAGE_NORMALIZATIONS = ("group", "iteration", "none")
 #: the goal a failed rollout's ``A_prog`` is measured toward: the task prototype (the paper), the mean
 #: terminal embedding of the successes in its own group (same start; the prototype where the group has
 #: none), or no goal at all (failures get ``A_prog = 0``: the progress term refines successes only)
@@ -173,16 +177,33 @@ def dense_progress(episodes: Sequence[GroupEpisode]) -> list[np.ndarray]:
     return progress
 
 
-def grpo_advantages(successes: np.ndarray, eps: float = 1e-6) -> np.ndarray:
-    """``A_GRPO_i = (R_i - mean(R)) / (std(R) + eps)`` per group (eq. sim_advantage), 0 for uniform groups.
+def grpo_advantages(successes: np.ndarray, normalization: str = "group", eps: float = 1e-6) -> np.ndarray:
+    """``A_GRPO_i = (R_i - mean(R)) / scale`` per group (eq. sim_advantage), 0 for uniform groups.
 
-    :param successes: ``(n_groups, group_size)`` binary trajectory rewards.
+    ``normalization`` (:data:`ADVANTAGE_NORMALIZATIONS`) picks the scale: each group's own reward
+    std (``"group"``, eq. sim_advantage), the std of the group-centred rewards over the iteration's
+    groups that are not uniform (``"iteration"``), or none (``"none"``, Dr. GRPO's mean-centred form). With binary
+    rewards the three differ only in how groups weigh against each other; with graded rewards
+    (``failure_credit``) they differ in kind: a group's own std scales an all-fail group whose
+    failures differ by a hair to the same ``+-1`` as a group split by success, while the
+    iteration's std keeps every group at its actual spread (and the whole batch at unit scale,
+    so the learning rate keeps its meaning).
+
+    :param successes: ``(n_groups, group_size)`` trajectory rewards (binary, or graded).
     """
+    if normalization not in ADVANTAGE_NORMALIZATIONS:
+        raise ValueError(f"advantage normalization must be one of {ADVANTAGE_NORMALIZATIONS}, got {normalization!r}")
     rewards = np.asarray(successes, dtype=np.float64)
-    mean = rewards.mean(axis=1, keepdims=True)
+    centred = rewards - rewards.mean(axis=1, keepdims=True)
     std = rewards.std(axis=1, keepdims=True)
-    advantages = (rewards - mean) / (std + eps)
-    return np.where(std > 0, advantages, 0.0).astype(np.float32)
+    if normalization == "group":
+        scale = std + eps
+    elif normalization == "iteration":
+        signal = centred[std[:, 0] > 0]  # the groups that carry a signal: uniform groups' zeros would shrink it
+        scale = (signal.std() if signal.size else 0.0) + eps
+    else:
+        scale = 1.0
+    return np.where(std > 0, centred / scale, 0.0).astype(np.float32)
 
 
 def shape_progress_advantages(
@@ -327,6 +348,8 @@ class PFGRPO(IterationLearner):
         all-fail groups get a GRPO signal; 0 (the paper): binary success. The share comes from the
         field's values (it needs the field trained: ``lambda_prog != 0`` or ``train_field=True``),
         or with ``progress_source="dense"`` from the env's dense reward (:func:`dense_levels`).
+    :param advantage_normalization: one of :data:`ADVANTAGE_NORMALIZATIONS`: what scales ``A_GRPO``
+        (:func:`grpo_advantages`; ``"group"``: eq. sim_advantage).
     :param progress_horizon: chunks the progress advantage is measured over (1: eq. progress_advantage;
         ``k > 1``: the per-chunk n-step form of :func:`~pfrl_gym.progress.advantages_from_values`).
     :param progress_groups: which groups' rollouts get ``A_prog``, one of :data:`PROGRESS_GROUPS`
@@ -395,6 +418,7 @@ class PFGRPO(IterationLearner):
         progress_source: str = "field",
         progress_horizon: int = 1,
         failure_credit: float = 0.0,
+        advantage_normalization: str = "group",
         loss_aggregation: str = "chunk",
         skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
@@ -451,6 +475,8 @@ class PFGRPO(IterationLearner):
         self.progress_horizon = int(progress_horizon)
         graded_rewards(np.zeros((0, 1), dtype=bool), [], failure_credit)  # checks the range
         self.failure_credit = float(failure_credit)
+        grpo_advantages(np.zeros((0, 1)), advantage_normalization)  # checks the option
+        self.advantage_normalization = advantage_normalization
         self.target_kl, self.dual_clip = target_kl, dual_clip
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
@@ -644,7 +670,7 @@ class PFGRPO(IterationLearner):
             failed = ~stats.successes
             metrics["rollout/failure_credit_mean"] = float(rewards[failed].mean()) if failed.any() else 0.0
             metrics["rollout/groups_with_signal"] = float((rewards.std(axis=1) > 0).mean())
-        group_advantage = grpo_advantages(rewards).reshape(-1)
+        group_advantage = grpo_advantages(rewards, self.advantage_normalization).reshape(-1)
         if progress is not None and self.progress_groups == "uniform":
             mixed = stats.mixed_groups
             progress = [np.zeros_like(p) if mixed[e.group] else p for p, e in zip(progress, episodes, strict=True)]
