@@ -73,6 +73,26 @@ def arm_hyperparams(arm: str, task: str) -> dict:
     return params
 
 
+def resolved_hyperparams(algo: str, arm: str, task: str) -> dict:
+    """The constructor arguments a run of ``arm`` gets now: the zoo's MT10 entry with the arm's overrides."""
+    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.config import resolve_config
+
+    return json.loads(json.dumps(resolve_config(get_algo(algo), MT10, None, arm_hyperparams(arm, task)).hyperparams))
+
+
+def recorded_hyperparams(record: dict) -> dict | None:
+    """The settings a finished run was made with: its record's, else its run folder's config.yml (older records)."""
+    if "hyperparams" in record:
+        return record["hyperparams"]
+    config = Path(record["run_path"]) / Path(record["run_path"]).name.rsplit("_", 1)[0] / "config.yml"
+    if not config.is_file():
+        return None
+    import yaml
+
+    return json.loads(json.dumps(yaml.safe_load(config.read_text()).get("hyperparams")))
+
+
 def record_path(task: str, arm: str, seed: int) -> Path:
     return RUNS / task / arm / f"seed{seed}" / "result.json"
 
@@ -132,11 +152,18 @@ def train_online(
     from pfrl_gym.zoo.train import train
 
     path = record_path(task, arm, seed)
+    algo = "grpo" if arm == "grpo" else "pf_grpo"
+    config = resolved_hyperparams(algo, arm, task)
     if path.is_file():
-        return json.loads(path.read_text())
+        record = json.loads(path.read_text())
+        if recorded_hyperparams(record) == config:
+            return record
+        stale = path.parent.with_name(f"{path.parent.name}.stale-{time.strftime('%Y%m%d-%H%M%S')}")
+        path.parent.rename(stale)  # kept, not deleted: made with other settings than the zoo's current ones
+        print(f"{task} {arm} seed {seed}: the record's settings differ from the current zoo config; moved to {stale}")
     started = time.perf_counter()
     options = TrainOptions(
-        algo="grpo" if arm == "grpo" else "pf_grpo",
+        algo=algo,
         env_id=MT10,
         n_timesteps=steps,
         log_folder=str(path.parent / "logs"),
@@ -154,6 +181,7 @@ def train_online(
         "task": task,
         "arm": arm,
         "seed": seed,
+        "hyperparams": config,
         "run_path": str(result.run.path.resolve()),
         "success": curve.success[-1],
         "curve": {"steps": [0, *curve.steps], "success": [start, *curve.success]},
