@@ -28,6 +28,9 @@
 # 0.615 and GRPO 0.67: no worse than per-chunk credit, still below GRPO. Neither a group baseline on top of it
 # (0.636, benchmarks/mw-ft-targets-none-episode-group/notes.md) nor the per-rollout surrogate mean
 # (loss_aggregation: episode, benchmarks/mw-ft-targets-none-seqmean/notes.md) did better, so both stay off.
+# Graded failure rewards (failure_credit 0.5) with one std per iteration (advantage_normalization: iteration)
+# tie GRPO there (0.662 vs 0.673, seed 0), as does the same credit from the env's dense reward, an oracle
+# (0.655; benchmarks/mw-ft-targets-none-credit-oracle-iter/notes.md): not made the default.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
