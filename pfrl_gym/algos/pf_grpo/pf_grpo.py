@@ -59,7 +59,8 @@ PROGRESS_SCALINGS = ("none", "std")
 #: or per episode first (every rollout counts once whatever its length, GRPO's sequence mean)
 LOSS_AGGREGATIONS = ("chunk", "episode")
 #: what scales ``A_GRPO`` after each group's mean is subtracted (:func:`grpo_advantages`): the group's own
-#: reward std (eq. sim_advantage), the std over the iteration's group-centred rewards, or nothing (Dr. GRPO)
+#: reward std (eq. sim_advantage), one std over the group-centred rewards of the iteration's groups that carry
+#: a signal, or nothing (Dr. GRPO)
 ADVANTAGE_NORMALIZATIONS = ("group", "iteration", "none")
 #: the goal a failed rollout's ``A_prog`` is measured toward: the task prototype (the paper), the mean
 #: terminal embedding of the successes in its own group (same start; the prototype where the group has
@@ -140,7 +141,7 @@ def dense_levels(episodes: Sequence[GroupEpisode]) -> tuple[list[np.ndarray], fl
     the field ranked them as well as the env's own shaping does.
     """
     levels = [np.asarray(_dense_rewards(e), dtype=np.float64) for e in episodes]
-    _require_shaped(levels, constant=all(np.ptp(level) == 0 for level in levels if level.size))
+    _require_shaped(changes=any(np.ptp(level) > 0 for level in levels if level.size))
     reached = [float(level.max()) for level in levels if level.size]
     return levels, max(reached, default=0.0)
 
@@ -151,8 +152,9 @@ def _dense_rewards(episode: GroupEpisode) -> np.ndarray:
     return episode.rewards
 
 
-def _require_shaped(rewards: Sequence[np.ndarray], constant: bool) -> None:
-    if constant:
+def _require_shaped(changes: bool) -> None:
+    """Raise unless the env reward ``changes`` somewhere in the rollouts (the oracle needs a shaped reward)."""
+    if not changes:
         raise ValueError(
             "progress_source='dense' got rollouts whose env reward never changes (a sparse reward): the "
             "oracle needs an env with a dense, shaped reward such as Meta-World's"
@@ -173,7 +175,7 @@ def dense_progress(episodes: Sequence[GroupEpisode]) -> list[np.ndarray]:
     for episode in episodes:
         rewards = np.asarray(_dense_rewards(episode), dtype=np.float64)
         progress.append(np.diff(rewards, prepend=rewards[:1]))
-    _require_shaped(progress, constant=not any(p.any() for p in progress))
+    _require_shaped(changes=any(p.any() for p in progress))
     return progress
 
 
@@ -182,12 +184,12 @@ def grpo_advantages(successes: np.ndarray, normalization: str = "group", eps: fl
 
     ``normalization`` (:data:`ADVANTAGE_NORMALIZATIONS`) picks the scale: each group's own reward
     std (``"group"``, eq. sim_advantage), the std of the group-centred rewards over the iteration's
-    groups that are not uniform (``"iteration"``), or none (``"none"``, Dr. GRPO's mean-centred form). With binary
-    rewards the three differ only in how groups weigh against each other; with graded rewards
-    (``failure_credit``) they differ in kind: a group's own std scales an all-fail group whose
-    failures differ by a hair to the same ``+-1`` as a group split by success, while the
-    iteration's std keeps every group at its actual spread (and the whole batch at unit scale,
-    so the learning rate keeps its meaning).
+    groups that are not uniform (``"iteration"``), or none (``"none"``, Dr. GRPO's mean-centred
+    form). With binary rewards the three differ only in how groups weigh against each other; with
+    graded rewards (``failure_credit``) they differ in kind: a group's own std scales an all-fail
+    group whose failures differ by a hair to the same ``+-1`` as a group split by success, while
+    the iteration's std keeps every group at its actual spread (and the whole batch at unit
+    scale, so the learning rate keeps its meaning).
 
     :param successes: ``(n_groups, group_size)`` trajectory rewards (binary, or graded).
     """
