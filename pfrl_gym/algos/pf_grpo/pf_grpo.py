@@ -663,12 +663,11 @@ class PFGRPO(IterationLearner):
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
                 metrics.update(dense_reward_agreement(episodes, values))
         rewards = stats.successes
-        if self.failure_credit > 0 and (values is not None or self.progress_source == "dense"):
-            if self.progress_source == "dense":
-                levels, goal_level = dense_levels(episodes)
-                rewards = graded_rewards(stats.successes, levels, self.failure_credit, goal_level)
-            else:
-                rewards = graded_rewards(stats.successes, values, self.failure_credit)
+        levels, goal_level = values, 0.0  # the field's V toward the prototype, whose own level is 0
+        if self.failure_credit > 0 and self.progress_source == "dense":
+            levels, goal_level = dense_levels(episodes)
+        if self.failure_credit > 0 and levels is not None:
+            rewards = graded_rewards(stats.successes, levels, self.failure_credit, goal_level)
             failed = ~stats.successes
             metrics["rollout/failure_credit_mean"] = float(rewards[failed].mean()) if failed.any() else 0.0
             metrics["rollout/groups_with_signal"] = float((rewards.std(axis=1) > 0).mean())
