@@ -78,19 +78,25 @@ def resolved_hyperparams(algo: str, arm: str, task: str) -> dict:
     from pfrl_gym.zoo.algos import get_algo
     from pfrl_gym.zoo.config import resolve_config
 
-    return json.loads(json.dumps(resolve_config(get_algo(algo), MT10, None, arm_hyperparams(arm, task)).hyperparams))
+    return _as_json(resolve_config(get_algo(algo), MT10, None, arm_hyperparams(arm, task)).hyperparams)
 
 
 def recorded_hyperparams(record: dict) -> dict | None:
     """The settings a finished run was made with: its record's, else its run folder's config.yml (older records)."""
+    from pfrl_gym.zoo.errors import ZooError
+    from pfrl_gym.zoo.runs import Run
+
     if "hyperparams" in record:
         return record["hyperparams"]
-    config = Path(record["run_path"]) / Path(record["run_path"]).name.rsplit("_", 1)[0] / "config.yml"
-    if not config.is_file():
+    try:
+        return _as_json(Run.load(record["run_path"]).config.hyperparams)
+    except ZooError:  # the run folder is gone (a fresh checkout holds only the record)
         return None
-    import yaml
 
-    return json.loads(json.dumps(yaml.safe_load(config.read_text()).get("hyperparams")))
+
+def _as_json(value: dict) -> dict:
+    """``value`` as a JSON record holds it (tuples as lists), so a record and a fresh config compare equal."""
+    return json.loads(json.dumps(value))
 
 
 def record_path(task: str, arm: str, seed: int) -> Path:
@@ -160,6 +166,8 @@ def train_online(
             return record
         stale = path.parent.with_name(f"{path.parent.name}.stale-{time.strftime('%Y%m%d-%H%M%S')}")
         path.parent.rename(stale)  # kept, not deleted: made with other settings than the zoo's current ones
+        record["run_path"] = record["run_path"].replace(str(path.parent.resolve()), str(stale.resolve()), 1)
+        (stale / path.name).write_text(json.dumps(record, indent=1))
         print(f"{task} {arm} seed {seed}: the record's settings differ from the current zoo config; moved to {stale}")
     started = time.perf_counter()
     options = TrainOptions(
