@@ -36,7 +36,9 @@ VARIANTS = {
     "targets-none": "as lr; the field trains failed rollouts only as contrastive negatives (failure_targets none)",
     "targets-upper": "as lr; a failure's chunk count to its terminal only bounds the distance (failure_targets upper)",
     "targets-none-centred": "as targets-none; A_prog minus its group mean (progress_baseline group)",
-    "oracle-dense": "as targets-none, but the progress term is the env's dense-reward change per chunk, unit std (an oracle)",
+    "oracle-dense": (
+        "as targets-none, but the progress term is the env's dense-reward change per chunk, unit std (an oracle)"
+    ),
     "credit-0.5": "basketball + peg-insert-side, GRPO vs graded trajectory rewards (failure_credit 0.5, lambda_prog 0)",
 }
 ONLINE_ARMS = {"bc_grpo": "BC → GRPO", "bc_pf_grpo": "BC → PF-GRPO"}

@@ -64,7 +64,8 @@ def main() -> None:
         sample_ms = 1000 * time_sampling(field.buffer)
         bytes_per_step = field.buffer.observations.nbytes / field.buffer.capacity
         size_rows.append(
-            f"| {transitions:,} | {field.buffer.num_steps:,} | {update_ms:.1f} | {sample_ms:.3f} | {bytes_per_step:.0f} |"
+            f"| {transitions:,} | {field.buffer.num_steps:,} | {update_ms:.1f} | {sample_ms:.3f} "
+            f"| {bytes_per_step:.0f} |"
         )
 
     body = f"""

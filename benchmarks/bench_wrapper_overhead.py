@@ -66,23 +66,25 @@ def main() -> None:
     torch.set_num_threads(1)
     task = gym.make(args.env).unwrapped.task_name
 
-    def best(measure) -> float:
-        return max(measure() for _ in range(args.repeats))
+    def best_pair(raw_measure, wrapped_measure) -> tuple[float, float]:
+        """Best rate of each over the repeats, raw and wrapped runs alternating (the machine's speed drifts)."""
+        rates = [(raw_measure(), wrapped_measure()) for _ in range(args.repeats)]
+        return max(r for r, _ in rates), max(w for _, w in rates)
 
     per_env = args.steps // args.n_envs
-    raw = best(lambda: single_env_rate(gym.make(args.env), args.steps))
-    raw_vec = best(lambda: vec_env_rate(DummyVecEnv([lambda: gym.make(args.env)] * args.n_envs), per_env))
     rows = []
     for hidden_dim in (256, 512):
         field = ready_field(args.env, task, hidden_dim)
-        wrapped = best(
-            lambda: single_env_rate(ProgressRewardWrapper(gym.make(args.env), field, learn=False), args.steps)
+        raw, wrapped = best_pair(
+            lambda: single_env_rate(gym.make(args.env), args.steps),
+            lambda: single_env_rate(ProgressRewardWrapper(gym.make(args.env), field, learn=False), args.steps),  # noqa: B023
         )
-        wrapped_vec = best(
+        raw_vec, wrapped_vec = best_pair(
+            lambda: vec_env_rate(DummyVecEnv([lambda: gym.make(args.env)] * args.n_envs), per_env),
             lambda: vec_env_rate(
-                ProgressRewardVecWrapper(DummyVecEnv([lambda: gym.make(args.env)] * args.n_envs), field, learn=False),
+                ProgressRewardVecWrapper(DummyVecEnv([lambda: gym.make(args.env)] * args.n_envs), field, learn=False),  # noqa: B023
                 per_env,
-            )
+            ),
         )
         rows += [
             f"| {hidden_dim} | single env | {raw:,.0f} | {wrapped:,.0f} | {100 * (raw / wrapped - 1):+.1f}% |",
@@ -92,15 +94,20 @@ def main() -> None:
     body = f"""
 Env `{args.env}`, random actions, frozen field (32-d, prototype goal; hidden 256 is the
 wrapper's default for a field it creates, 512 the paper's), 1 torch
-thread, best of {args.repeats} runs of {args.steps} env steps. Overhead = extra time per env step
-relative to the raw env (target for the VecEnv form: under 30%).
+thread, best of {args.repeats} runs of {args.steps} env steps each, raw and wrapped runs alternating
+(the raw rate is measured again beside each head width). Overhead = extra time per env step
+relative to the raw env (issue #20's goal for the single env: under 30%).
 
 | head width | form | raw steps/s | wrapped steps/s | overhead |
 |---:|---|---:|---:|---:|
 {chr(10).join(rows)}
 
 Where the time goes: the wrapper embeds each new observation once (the previous step's
-value is cached), in one batched forward for all envs of the VecEnv form.
+value is cached). The single env reads the field through a numpy copy of its head, one row at
+a time (BLAS dot products, the LayerNorm affines and GELU's 1/2 folded into the weights) and
+steps its bookkeeping on Python scalars (`ProgressShaper.step_one`); most of what remains is the
+head's four 256x256 (or 512x512) matrix-vector products, whose weights the physics step pushes
+out of the cache between calls. The VecEnv form evaluates all envs in one batched torch forward.
 """
     write_report("wrapper_overhead.md", "ProgressRewardWrapper overhead", body)
 

@@ -257,6 +257,7 @@ def test_numpy_head_matches_torch_head():
         expected = head.embed(torch.as_tensor(features)).numpy()
     np.testing.assert_allclose(NumpyResidualMLP(head.phi)(features), expected, atol=1e-5, rtol=1e-5)
     np.testing.assert_allclose(NumpyResidualMLP(head.phi)(features[:1]), expected[:1], atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(NumpyResidualMLP(head.phi)(features[2]), expected[2], atol=1e-5, rtol=1e-5)
 
 
 def _prototype_value(field: ProgressField, states: np.ndarray, task) -> np.ndarray:
@@ -283,16 +284,27 @@ def test_wrapper_values_follow_the_torch_field_through_updates():
     assert env.progress_field.num_updates == 15 and env.shaper._field_snapshot.num_updates == 10
 
 
-def test_goal_env_wrapper_values_match_the_torch_field():
+@pytest.mark.parametrize("learn", [False, True])
+def test_goal_env_wrapper_values_match_the_torch_field(learn):
+    """Each step's value is the torch field's, with the goal embedding cached per episode and field update."""
+    gym.register_envs(pytest.importorskip("gymnasium_robotics"))
     field = ProgressField(feature_dim=3, hidden_dim=64, seed=0, losses=("td", "step", "sub"))
     field.add_trajectory(np.random.default_rng(0).normal(size=(12, 3)).astype(np.float32), success=True)
     field.update(batch_size=16)
-    env = ProgressRewardWrapper(gym.make("FetchReach-v4", max_episode_steps=10), field, learn=False)
-    obs, info = env.reset(seed=0)
-    for _ in range(10):
-        obs, _, _, _, info = env.step(env.action_space.sample())
-        expected = field.value(obs["achieved_goal"][None], obs["desired_goal"][None], target=True)[0]
-        assert info["progress_value"] == pytest.approx(expected, abs=1e-4)
+    env = ProgressRewardWrapper(
+        gym.make("FetchReach-v4", max_episode_steps=10), field, learn=learn, gradient_steps=3, batch_size=16
+    )
+    env.action_space.seed(0)
+    for seed in range(3):  # a new goal per episode; with learn=True the field changes at each episode's end
+        obs, info = env.reset(seed=seed)
+        for t in range(9):  # the 10th step ends the episode and updates the field after its value is read
+            if seed == 1 and t == 4:
+                field.update(batch_size=16)  # mid-episode, from outside: the cached goal embedding is stale
+            obs, _, _, _, info = env.step(env.action_space.sample())
+            expected = field.value(obs["achieved_goal"][None], obs["desired_goal"][None], target=True)[0]
+            assert info["progress_value"] == pytest.approx(expected, abs=1e-4)
+        env.step(env.action_space.sample())
+    assert field.num_updates == (2 + 3 * 3 if learn else 2)
 
 
 def test_discounted_shaping_is_potential_based_identity(pretrained_field):

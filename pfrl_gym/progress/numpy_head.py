@@ -14,6 +14,7 @@ and eq. progress_value) has a numpy form; :func:`supports_numpy` says whether a 
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,48 +40,76 @@ class _NormalisedLinear:
     """``Linear(LayerNorm(x))`` with the norm's affine folded into the linear map.
 
     ``LN(x) = x_hat * w + b`` with ``x_hat = (x - mean) / sqrt(var + eps)``, so
-    ``W LN(x) + c = x_hat (diag(w) W^T) + (W b + c)``: one normalisation and one matmul.
-    ``norm=None`` is a plain ``Linear``.
+    ``W LN(x) + c = ((x - mean) (diag(w) W^T)) / sqrt(var + eps) + (W b + c)``: one centring,
+    one matmul and the scale applied to the (usually narrower or equal) output. ``norm=None``
+    is a plain ``Linear``. ``output_scale`` multiplies the map (a constant folded in from the
+    activation before it). One row (a 1-d ``x``) takes a path of BLAS dot products and Python
+    scalars: at one row numpy's per-call cost, not the arithmetic, is what a step pays.
     """
 
-    def __init__(self, linear: nn.Linear, norm: nn.LayerNorm | None = None):
-        weight_t, bias = _array(linear.weight).T, _array(linear.bias)
+    def __init__(self, linear: nn.Linear, norm: nn.LayerNorm | None = None, output_scale: float = 1.0):
+        weight_t, bias = _array(linear.weight).T * np.float32(output_scale), _array(linear.bias)
         self.eps = None
         if norm is not None:
             scale, shift = _array(norm.weight), _array(norm.bias)
             bias = bias + shift @ weight_t
             weight_t = scale[:, None] * weight_t
-            self.eps = np.float32(norm.eps)
+            self.eps = float(norm.eps)
+            self.mean_weights = np.full(weight_t.shape[0], 1.0 / weight_t.shape[0], dtype=np.float32)
         self.weight_t = np.ascontiguousarray(weight_t, dtype=np.float32)
         self.bias = bias.astype(np.float32)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        if self.eps is not None:
-            inverse_width = np.float32(1.0 / x.shape[-1])
-            x = x - np.add.reduce(x, axis=-1, keepdims=True) * inverse_width
-            variance = np.add.reduce(x * x, axis=-1, keepdims=True) * inverse_width
-            x = x / np.sqrt(variance + self.eps)
-        return x @ self.weight_t + self.bias
+        if self.eps is None:
+            y = x @ self.weight_t
+        elif x.ndim == 1:
+            x = x - np.dot(x, self.mean_weights)
+            y = x @ self.weight_t
+            y *= 1.0 / math.sqrt(float(np.dot(x, x)) / len(x) + self.eps)
+        else:
+            x = x - (x @ self.mean_weights)[:, None]
+            y = x @ self.weight_t
+            y /= np.sqrt((x * x) @ self.mean_weights + np.float32(self.eps))[:, None]
+        y += self.bias
+        return y
 
 
-def _gelu(x: np.ndarray) -> np.ndarray:
-    """The exact (erf) GELU, as ``torch.nn.functional.gelu``'s default."""
-    return 0.5 * x * (1.0 + erf(x * _SQRT_HALF))
+def _twice_gelu(x: np.ndarray) -> np.ndarray:
+    """``2 gelu(x) = x (1 + erf(x / sqrt 2))``, the exact (erf) GELU of ``torch.nn.functional.gelu``.
+
+    The factor 1/2 is folded into the next layer's weights (one array operation less per block).
+    """
+    y = x * _SQRT_HALF
+    erf(y, out=y)
+    y += 1.0
+    y *= x
+    return y
 
 
 class NumpyResidualMLP:
-    """:class:`~pfrl_gym.progress.head.ResidualMLP`'s forward on numpy float32 arrays (weights copied once)."""
+    """:class:`~pfrl_gym.progress.head.ResidualMLP`'s forward on numpy float32 arrays (weights copied once).
+
+    ``x`` is ``(n, F)`` or one row ``(F,)``; a one-row batch ``(1, F)`` runs as one row.
+    """
 
     def __init__(self, mlp: ResidualMLP):
         self.input = _NormalisedLinear(mlp.input)
-        self.blocks = [(_NormalisedLinear(b.fc1, b.norm), _NormalisedLinear(b.fc2)) for b in mlp.blocks]
+        # fc2 carries gelu's 1/2 (see _twice_gelu)
+        self.blocks = [
+            (_NormalisedLinear(b.fc1, b.norm), _NormalisedLinear(b.fc2, output_scale=0.5)) for b in mlp.blocks
+        ]
         self.output = _NormalisedLinear(mlp.output, mlp.norm)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = self.input(np.asarray(x, dtype=np.float32))
+        x = np.asarray(x, dtype=np.float32)
+        if x.ndim == 2 and len(x) == 1:
+            return self(x[0])[None]
+        x = self.input(x)
         for fc1, fc2 in self.blocks:
-            x = x + fc2(_gelu(fc1(x)))
-        return self.output(x).astype(np.float32, copy=False)
+            residual = fc2(_twice_gelu(fc1(x)))
+            residual += x
+            x = residual
+        return self.output(x)
 
 
 def supports_numpy(head: ValueHead) -> bool:
@@ -112,6 +141,9 @@ class FieldSnapshot:
         return self.prototypes.get(task_index)
 
     @staticmethod
-    def value(z: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
+    def value(z: np.ndarray, z_goal: np.ndarray) -> np.ndarray | float:
+        """``-||z - z_goal||`` over the last axis; a float for one ``(D,)`` embedding."""
         difference = z - z_goal
+        if difference.ndim == 1:
+            return -math.sqrt(max(float(np.dot(difference, difference)), 1e-12))
         return -np.sqrt(np.maximum(np.sum(difference * difference, axis=-1), 1e-12))

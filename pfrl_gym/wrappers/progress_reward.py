@@ -43,9 +43,10 @@ The per-env bookkeeping lives in :class:`ProgressShaper`, shared by the
 ``gymnasium.Wrapper`` (one env) and the SB3 ``VecEnvWrapper`` form
 (:mod:`pfrl_gym.wrappers.progress_vec`), which evaluates the field once per batch. The
 one-env form reads the field through a numpy copy of its head
-(:mod:`pfrl_gym.progress.numpy_head`), rebuilt after each field update: at one row per
-step torch's per-operator cost exceeded a Meta-World physics step
-(``benchmarks/wrapper_overhead.md``).
+(:mod:`pfrl_gym.progress.numpy_head`), rebuilt after each field update, and steps its
+bookkeeping on Python scalars (:meth:`ProgressShaper.step_one`): at one row per step torch's
+per-operator cost exceeded a Meta-World physics step, and numpy's per-call cost on one-env
+arrays was most of what remained (``benchmarks/wrapper_overhead.md``).
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ from pfrl_gym.wrappers.success import read_success
 __all__ = ["ProgressRewardWrapper", "ProgressShaper", "MODES", "is_goal_space"]
 
 MODES = ("add", "replace", "info")
+_FIRST_ENV = np.zeros(1, dtype=np.int64)  # the env index of a one-env shaper
 Features = Callable[[Any], np.ndarray]
 
 
@@ -155,6 +157,7 @@ class ProgressShaper:
         self.steps = 0
         self.last_metrics: dict[str, float] = {}
         self._field_snapshot: FieldSnapshot | None = None
+        self._goal_embedding: tuple[FieldSnapshot, np.ndarray] | None = None  # one-env form: (snapshot, z_goal)
 
     # ---------------------------------------------------------------- features
     def _default_features(self, obs: Any) -> np.ndarray:
@@ -181,6 +184,16 @@ class ProgressShaper:
             self.field = ProgressField(feature_dim=feature_dim, **self.field_kwargs)
         return self.field
 
+    def _checked_field(self, feature_dim: int) -> ProgressField:
+        """The field (created on first use), after checking that it reads ``feature_dim`` features."""
+        field = self._ensure_field(feature_dim)
+        if feature_dim != field.feature_dim:
+            raise ValueError(
+                f"observations give {feature_dim} features but the progress field reads {field.feature_dim}; "
+                f"pass a field built with feature_dim={feature_dim} or a features= callable that matches it"
+            )
+        return field
+
     # ------------------------------------------------------------------ values
     def _snapshot(self, field: ProgressField) -> FieldSnapshot | None:
         """The numpy copy of a CPU field's target head for the one-env form, rebuilt after each field update.
@@ -203,12 +216,7 @@ class ProgressShaper:
         torch's per-operator cost at one row per step (nor a ``no_grad`` context's, about 4 us,
         which only the torch branches enter).
         """
-        field = self._ensure_field(states.shape[1])
-        if states.shape[1] != field.feature_dim:
-            raise ValueError(
-                f"observations give {states.shape[1]} features but the progress field reads {field.feature_dim}; "
-                f"pass a field built with feature_dim={states.shape[1]} or a features= callable that matches it"
-            )
+        field = self._checked_field(states.shape[1])
         snapshot = self._snapshot(field)
         values = np.zeros(len(env_indices), dtype=np.float32)
         ready = np.zeros(len(env_indices), dtype=bool)
@@ -232,6 +240,29 @@ class ProgressShaper:
             ready[:] = True
         return values, ready
 
+    def _value_one(self, state: np.ndarray) -> tuple[float, bool]:
+        """``V_bar(o, g)`` of the one env's ``(F,)`` state and whether a goal exists, as Python scalars.
+
+        Through the numpy snapshot one row at a time; a goal env's goal embedding is computed
+        once per episode and snapshot (the goal is fixed within an episode), so each step embeds
+        one row. Without a snapshot (accelerator field, a head with no numpy form) it is
+        :meth:`_values` on one row.
+        """
+        field = self._checked_field(len(state))
+        snapshot = self._snapshot(field)
+        if snapshot is None:
+            values, ready = self._values(state[None], _FIRST_ENV)
+            return float(values[0]), bool(ready[0])
+        if self.goal_env:
+            if self._goal_embedding is None or self._goal_embedding[0] is not snapshot:
+                self._goal_embedding = (snapshot, snapshot.embed(self.goals[0]))
+            goal = self._goal_embedding[1]
+        elif field.prototype_ready(self.task):
+            goal = snapshot.prototype(field.task_index(self.task))
+        else:
+            return 0.0, False
+        return float(np.float32(snapshot.value(snapshot.embed(state), goal))), True
+
     # --------------------------------------------------------------- lifecycle
     def on_reset(self, observations: list[Any], env_indices: np.ndarray) -> list[dict[str, Any]]:
         """Start new episodes for ``env_indices``; returns the info entries to add."""
@@ -246,6 +277,7 @@ class ProgressShaper:
                         "goal_features= callable produced it"
                     )
                 self.goals[i] = goal
+                self._goal_embedding = None
         self.values[env_indices], self.ready[env_indices] = self._values(states, env_indices)
         return [{"progress_value": float(self.values[i]), "progress_ready": bool(self.ready[i])} for i in env_indices]
 
@@ -270,12 +302,7 @@ class ProgressShaper:
         rewards = np.asarray(rewards, dtype=np.float32)
         shaped = self._shape(rewards, advantages)
         for i, info in enumerate(infos):
-            if self.goal_env and self.features == self._default_features:
-                info["progress_achieved_goal"] = self.episodes[i][-1]
-            self.episodes[i].append(states[i])
-            info["progress_advantage"] = float(advantages[i])
-            info["progress_value"] = float(next_values[i])
-            info["progress_ready"] = bool(ready[i])
+            self._record_step(i, states[i], float(advantages[i]), float(next_values[i]), bool(ready[i]), info)
             if self.mode != "info":
                 info["env_reward"] = float(rewards[i])
         self.values, self.ready = next_values, next_ready
@@ -283,6 +310,40 @@ class ProgressShaper:
         for i in np.flatnonzero(dones):
             self._finish_episode(i, successes[i])
         return shaped
+
+    def step_one(self, next_observation: Any, reward: float, done: bool, info: dict[str, Any]) -> float:
+        """:meth:`on_step` of a one-env shaper on Python scalars: the same arithmetic and info entries.
+
+        The ``gymnasium.Wrapper``'s path: at one env the per-env arrays' numpy calls cost as much
+        as the field's forward (``benchmarks/wrapper_overhead.md``).
+        """
+        if self.n_envs != 1:
+            raise ValueError(f"step_one steps a one-env shaper; this one has {self.n_envs} envs (use on_step)")
+        success = read_success(info, self.success_key)
+        state = self._state_features([next_observation], _FIRST_ENV)[0]
+        next_value, next_ready = self._value_one(state)
+        ready = next_ready and bool(self.ready[0])
+        advantage = float(np.float32(self._advantage(float(self.values[0]), next_value))) if ready else 0.0
+        self._record_step(0, state, advantage, next_value, ready, info)
+        if self.mode != "info":
+            info["env_reward"] = float(reward)
+        self.values[0], self.ready[0] = next_value, next_ready
+        self.steps += 1
+        if done:
+            self._finish_episode(0, success)
+        return float(np.float32(self._shape(np.float32(reward), np.float32(advantage))))
+
+    def _record_step(
+        self, env_index: int, state: np.ndarray, advantage: float, value: float, ready: bool, info: dict[str, Any]
+    ) -> None:
+        """Append the reached state to the env's episode and write the step's progress entries into ``info``."""
+        episode = self.episodes[env_index]
+        if self.goal_env and self.features == self._default_features:
+            info["progress_achieved_goal"] = episode[-1]
+        episode.append(state)
+        info["progress_advantage"] = advantage
+        info["progress_value"] = value
+        info["progress_ready"] = ready
 
     def _advantage(self, values: np.ndarray, next_values: np.ndarray) -> np.ndarray:
         """``A = -1 + gamma V(s') - V(s)`` (eq. progress_advantage for one step, discounted potential)."""
@@ -417,8 +478,7 @@ class ProgressRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         info = dict(info)
-        shaped = self.shaper.on_step([obs], np.array([reward]), np.array([terminated or truncated]), [info])
-        return obs, float(shaped[0]), terminated, truncated, info
+        return obs, self.shaper.step_one(obs, reward, terminated or truncated, info), terminated, truncated, info
 
 
 def default_task(env: gym.Env | None) -> int | str:
