@@ -162,7 +162,14 @@ def train_online(
     config = resolved_hyperparams(algo, arm, task)
     if path.is_file():
         record = json.loads(path.read_text())
-        if recorded_hyperparams(record) == config:
+        recorded = recorded_hyperparams(record)
+        if recorded is None:  # an older record on a fresh checkout: nothing to compare, so it is kept
+            print(f"{task} {arm} seed {seed}: the record holds no settings and its run folder is gone; kept as is")
+            return record
+        if recorded == config:
+            if "hyperparams" not in record:  # read from its run folder: keep them with the record
+                record["hyperparams"] = recorded
+                path.write_text(json.dumps(record, indent=1))
             return record
         stale = path.parent.with_name(f"{path.parent.name}.stale-{time.strftime('%Y%m%d-%H%M%S')}")
         path.parent.rename(stale)  # kept, not deleted: made with other settings than the zoo's current ones
