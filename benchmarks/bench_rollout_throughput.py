@@ -91,6 +91,16 @@ def rollout_rate(env_id: str, n_workers: int, iterations: int, trunk: str = "mlp
     return max(rates), startup
 
 
+def _paired_ratio(rates: list[float], baseline: list[float]) -> str:
+    """Median (min-max) of ``rates[i] / baseline[i]``: each ratio from one pass, minutes apart at most.
+
+    A pass measures every row within a few minutes; the machine's speed drifts more between
+    passes than within one, so the per-pass ratio is steadier than a ratio of medians.
+    """
+    ratios = [a / b for a, b in zip(rates, baseline, strict=True)]
+    return f"{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f})"
+
+
 def _spread(values: list[float]) -> str:
     """``median (min-max)`` of a row's repeats."""
     return f"{statistics.median(values):.0f} ({min(values):.0f}-{max(values):.0f})"
@@ -120,7 +130,8 @@ def main() -> None:
     args = parser.parse_args()
     th.set_num_threads(1)
     rows = [
-        "| env | rollout | processes stepping envs | env steps/s, median (range) | vs 1 worker | ratio to ideal | "
+        "| env | rollout | processes stepping envs | env steps/s, median (range) | vs 1 worker, per pass | "
+        "ratio to ideal | "
         "worker start (s) |",
         "|---|---|---:|---:|---:|---:|---:|",
     ]
@@ -134,14 +145,15 @@ def main() -> None:
                 f"| {name} | raw env, {n_processes} processes at once (the machine's ceiling) | {n_processes} | "
                 f"{_spread(together)} | | {statistics.median(together) / (raw * n_processes):.2f} | |"
             )
-        single = statistics.median(rates[f"workers-{args.workers[0]}"])
+        first = rates[f"workers-{args.workers[0]}"]
         for n_workers in args.workers:
             rate = statistics.median(rates[f"workers-{n_workers}"])
             startup = statistics.median(rates[f"startup-{n_workers}"])
             label = "in-process" if n_workers == 1 else f"{n_workers} workers"
             rows.append(
                 f"| {name} | collect_episodes, {label} | {n_workers} | {_spread(rates[f'workers-{n_workers}'])} | "
-                f"{rate / single:.2f} | {rate / (raw * n_workers):.2f} | {startup if n_workers > 1 else 0:.1f} |"
+                f"{_paired_ratio(rates[f'workers-{n_workers}'], first)} | {rate / (raw * n_workers):.2f} | "
+                f"{startup if n_workers > 1 else 0:.1f} |"
             )
     body = f"""
 `python benchmarks/bench_rollout_throughput.py {" ".join(sys.argv[1:])}` on {os.cpu_count()} CPUs.
@@ -150,7 +162,8 @@ def main() -> None:
 sampling in this process (one batched forward per decision step), best of {args.iterations} iterations per
 measurement, {args.repeats} interleaved measurements per row (median and range). `ratio to ideal` is the
 median rollout rate over the median raw single-core rate times the processes stepping envs (issue #17's
-goal: >= 0.7; and 2 workers >= 1.7x one). The learner's forward shares the cores with the workers.
+goal: >= 0.7; and 2 workers >= 1.7x one). `vs 1 worker, per pass` is the median (range) of each pass's
+ratio of the two rollout rates, measured a minute apart. The learner's forward shares the cores with the workers.
 The `processes at once` rows run that many raw envs in separate processes with no transport:
 the most any worker design can get from these cores.
 

@@ -12,7 +12,7 @@ import pytest
 
 import pfrl_gym  # noqa: F401  (registers env ids)
 from pfrl_gym.algos.groups import make_group_vec_env
-from pfrl_gym.algos.rollout_workers import RolloutWorkerError, WorkerGroupRolloutEnv, split_evenly
+from pfrl_gym.algos.rollout_workers import RolloutWorkerError, WorkerGroupRolloutEnv, split_evenly, worker_cpus
 
 POINT_REACH = "pfrl_gym/PointReach-v0"
 
@@ -43,6 +43,21 @@ def rollouts(n_workers: int, iterations: int = 2):
 def test_split_evenly_covers_every_env_once():
     parts = split_evenly(10, 3)
     assert [len(p) for p in parts] == [3, 4, 3] and [i for p in parts for i in p] == list(range(10))
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="CPU pinning is Linux-only")
+def test_workers_are_pinned_one_per_cpu_when_the_cpus_suffice():
+    cpus = sorted(os.sched_getaffinity(0))
+    assert worker_cpus(len(cpus) + 1) == [None] * (len(cpus) + 1)  # more workers than CPUs: not pinned
+    if len(cpus) < 2:
+        pytest.skip("pinning two workers needs two CPUs")
+    env = make_group_vec_env(POINT_REACH, n_groups=2, group_size=2, seed=0, n_workers=2)
+    try:
+        assert env.cpus == cpus[:2]
+        assert [os.sched_getaffinity(p.pid) for p in env._processes] == [{cpus[0]}, {cpus[1]}]
+        assert os.sched_getaffinity(0) == set(cpus)  # the learner itself stays free
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("n_workers", [2, 4])

@@ -7,7 +7,9 @@ batched forward per decision step in the learner) and moves only the env steps: 
 holds a contiguous slice of the member envs and, per decision step, receives the action rows of
 its active envs and returns their observations, rewards, ends, success flags and executed env
 steps in one pipe round trip. Each env is reset with its group's seed wherever it lives, so the
-same seed gives bit-identical episodes for any number of workers (a test checks it).
+same seed gives bit-identical episodes for any number of workers (a test checks it). On Linux,
+worker ``k`` is pinned to the ``k``-th CPU the learner may run on (:func:`worker_cpus`): the
+workers sleep while the learner samples and the scheduler tended to wake both on one CPU.
 
 Failure handling: a worker that raises sends its traceback and the learner raises
 :class:`RolloutWorkerError` naming the worker; a worker that dies (killed, out of memory) is
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import multiprocessing
 import multiprocessing.connection
+import os
 import signal
 import traceback
 from collections.abc import Sequence
@@ -37,7 +40,7 @@ import numpy as np
 from pfrl_gym.algos.groups import GroupRolloutEnv, MemberSpec, _check_positive_int, _instruction, _write
 from pfrl_gym.wrappers.success import read_success
 
-__all__ = ["RolloutWorkerError", "WorkerGroupRolloutEnv", "split_evenly"]
+__all__ = ["RolloutWorkerError", "WorkerGroupRolloutEnv", "split_evenly", "worker_cpus"]
 
 #: seconds between liveness checks while the learner waits for a worker's reply
 POLL_SECONDS = 1.0
@@ -53,6 +56,18 @@ def split_evenly(n_items: int, n_parts: int) -> list[range]:
     return [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
+def worker_cpus(n_workers: int) -> list[int | None]:
+    """The CPU each of ``n_workers`` workers is pinned to: one each of this process's CPUs, in order.
+
+    ``None`` for every worker (no pinning) where the OS cannot pin (not Linux) or there are fewer
+    CPUs than workers (pinned, two would share a CPU the scheduler could not relieve).
+    """
+    if not hasattr(os, "sched_getaffinity"):
+        return [None] * n_workers
+    cpus = sorted(os.sched_getaffinity(0))
+    return cpus[:n_workers] if len(cpus) >= n_workers else [None] * n_workers
+
+
 def _member_state(env: gym.Env) -> tuple[str | None, str | None]:
     """``(task_name, instruction)`` of a member after its reset (multi-task envs switch both)."""
     task = getattr(env.unwrapped, "task_name", None)
@@ -65,9 +80,13 @@ def _stack(observations: list[Any]) -> Any:
     return np.stack(observations)
 
 
-def _worker_main(connection: multiprocessing.connection.Connection, specs: Sequence[MemberSpec]) -> None:
+def _worker_main(
+    connection: multiprocessing.connection.Connection, specs: Sequence[MemberSpec], cpu: int | None = None
+) -> None:
     """A worker's loop: build its envs, then answer ``reset`` / ``step`` / ``close`` until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the learner's to handle
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
     envs: list[gym.Env] = []
     try:
         import pfrl_gym  # noqa: F401  (registers the envs in this process)
@@ -152,6 +171,11 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
     :param n_workers: worker processes (at most one per env).
     :param start_method: multiprocessing start method (``None``: ``forkserver`` where available,
         else ``spawn``; both start clean processes, safe beside torch's threads).
+    :param pin_workers: pin worker ``k`` to the ``k``-th CPU this process may run on (Linux, and
+        only when there are at least as many CPUs as workers; :func:`worker_cpus`). Workers
+        sleep while the learner samples, and on wake-up the scheduler often put both on one
+        CPU: on 2 cores pinned workers gave 1.79-1.91x one process, unpinned 1.49-1.69x
+        (``benchmarks/rollout_throughput.md``).
     """
 
     def __init__(
@@ -162,6 +186,7 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         env_ids: Sequence[str] | None = None,
         n_workers: int = 2,
         start_method: str | None = None,
+        pin_workers: bool = True,
     ):
         _check_positive_int(n_workers, "n_workers")
         if not specs:
@@ -172,12 +197,15 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         context = multiprocessing.get_context(start_method)
         self.slices = split_evenly(len(specs), min(int(n_workers), len(specs)))
         self.n_workers = len(self.slices)
+        self.cpus = worker_cpus(self.n_workers) if pin_workers else [None] * self.n_workers
         self._connections: list[multiprocessing.connection.Connection] = []
         self._processes: list[multiprocessing.process.BaseProcess] = []
         try:
-            for part in self.slices:
+            for k, part in enumerate(self.slices):
                 parent, child = context.Pipe()
-                process = context.Process(target=_worker_main, args=(child, [specs[i] for i in part]), daemon=True)
+                process = context.Process(
+                    target=_worker_main, args=(child, [specs[i] for i in part], self.cpus[k]), daemon=True
+                )
                 process.start()
                 child.close()
                 self._connections.append(parent)
