@@ -164,7 +164,8 @@ def train_online(
         record = json.loads(path.read_text())
         recorded = recorded_hyperparams(record)
         if recorded is None:  # an older record on a fresh checkout: nothing to compare, so it is kept
-            print(f"{task} {arm} seed {seed}: the record holds no settings and its run folder is gone; kept as is")
+            folder = "is gone" if not Path(record["run_path"]).exists() else "holds no readable config"
+            print(f"{task} {arm} seed {seed}: the record holds no settings and its run folder {folder}; kept as is")
             return record
         if recorded == config:
             if "hyperparams" not in record:  # read from its run folder: keep them with the record

@@ -54,8 +54,9 @@ def parallel_raw_rate(env_id: str, n_processes: int, steps: int = 3000) -> float
     """Summed env steps/s of ``n_processes`` processes stepping one raw env each, all at once.
 
     The machine's own scaling: what ``n_processes`` cores give independent physics with no
-    transport at all, the ceiling of any worker design (shared caches, memory bandwidth and
-    virtual CPUs that are hyperthreads all show here).
+    transport at all (shared caches, memory bandwidth and virtual CPUs that are hyperthreads all
+    show here). The processes are not pinned, so the scheduler's placement shows too; the
+    pinned rollout workers can beat it.
     """
     context = multiprocessing.get_context("spawn")
     with context.Pool(n_processes) as pool:
@@ -142,7 +143,7 @@ def main() -> None:
         for n_processes in [n for n in args.workers if n > 1]:
             together = rates[f"together-{n_processes}"]
             rows.append(
-                f"| {name} | raw env, {n_processes} processes at once (the machine's ceiling) | {n_processes} | "
+                f"| {name} | raw env, {n_processes} processes at once (unpinned, no transport) | {n_processes} | "
                 f"{_spread(together)} | | {statistics.median(together) / (raw * n_processes):.2f} | |"
             )
         first = rates[f"workers-{args.workers[0]}"]
@@ -164,8 +165,8 @@ measurement, {args.repeats} interleaved measurements per row (median and range).
 median rollout rate over the median raw single-core rate times the processes stepping envs (issue #17's
 goal: >= 0.7; and 2 workers >= 1.7x one). `vs 1 worker, per pass` is the median (range) of each pass's
 ratio of the two rollout rates, measured a minute apart. The learner's forward shares the cores with the workers.
-The `processes at once` rows run that many raw envs in separate processes with no transport:
-the most any worker design can get from these cores.
+The `processes at once` rows run that many raw envs in separate, unpinned processes with no
+transport: the machine's scaling for independent physics (the pinned workers can beat it).
 
 {chr(10).join(rows)}
 """

@@ -9,6 +9,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from pfrl_gym.envs import make_expert
 from pfrl_gym.progress import ProgressField
 from pfrl_gym.wrappers import ProgressRewardVecWrapper, ProgressRewardWrapper
+from pfrl_gym.wrappers.progress_reward import ProgressShaper, default_task
 
 POINT_REACH = "pfrl_gym/PointReach-v0"
 SMALL_FIELD = dict(hidden_dim=64, seed=0)
@@ -217,6 +218,35 @@ def test_vec_wrapper_matches_single_env_wrapper_across_episode_ends(pretrained_f
                 env.reset()  # DummyVecEnv resets unseeded after the first episode
         # after the first episode the envs' RNG streams continue identically in both forms
         np.testing.assert_allclose(vec_rewards[:, i], rewards, atol=1e-5)
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.97])
+def test_one_env_step_matches_the_n_env_step(pretrained_field, gamma):
+    """``step_one`` (the one-env wrapper's scalar path) writes what ``on_step`` writes, to float32 rounding."""
+    env = gym.make(POINT_REACH)
+    scalar, batched = (
+        ProgressShaper(env.observation_space, 1, pretrained_field, gamma=gamma, learn=False, task=default_task(env))
+        for _ in range(2)
+    )
+    ready_steps = 0
+    policy = make_expert(env, noise=0.5, seed=0).act
+    obs, _ = env.reset(seed=0)
+    scalar.on_reset([obs], np.array([0]))
+    batched.on_reset([obs], np.array([0]))
+    for _ in range(40):
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        done = terminated or truncated
+        info_a, info_b = dict(info), dict(info)
+        shaped_a = scalar.step_one(obs, np.float64(reward) + 0.1, done, info_a)
+        shaped_b = batched.on_step([obs], np.array([np.float64(reward) + 0.1]), np.array([done]), [info_b])[0]
+        assert list(info_a) == list(info_b) and type(shaped_a) is float
+        for key in info_b:
+            assert info_a[key] == pytest.approx(info_b[key], rel=1e-6, abs=5e-5), key  # float32 ulps of V
+        assert shaped_a == pytest.approx(float(shaped_b), rel=1e-6, abs=5e-5)
+        ready_steps += info_b["progress_ready"]
+        if done:
+            break
+    assert ready_steps > 5  # the prototype goal exists: the values and advantages compared are the field's
 
 
 def test_sb3_ppo_and_sac_train_on_wrapped_env():

@@ -46,15 +46,17 @@ def test_split_evenly_covers_every_env_once():
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="CPU pinning is Linux-only")
-def test_workers_are_pinned_one_per_cpu_when_the_cpus_suffice():
+def test_workers_are_pinned_one_per_cpu_when_the_run_has_as_many_cpus():
     cpus = sorted(os.sched_getaffinity(0))
     assert worker_cpus(len(cpus) + 1) == [None] * (len(cpus) + 1)  # more workers than CPUs: not pinned
-    if len(cpus) < 2:
-        pytest.skip("pinning two workers needs two CPUs")
-    env = make_group_vec_env(POINT_REACH, n_groups=2, group_size=2, seed=0, n_workers=2)
+    if len(cpus) > 1:
+        assert worker_cpus(len(cpus) - 1) == [None] * (len(cpus) - 1)  # spare CPUs (other runs'): not pinned
+    if not 2 <= len(cpus) <= 8:
+        pytest.skip("pins as many workers as CPUs: needs 2 to 8 of them here")
+    env = make_group_vec_env(POINT_REACH, n_groups=len(cpus), group_size=1, seed=0, n_workers=len(cpus))
     try:
-        assert env.cpus == cpus[:2]
-        assert [os.sched_getaffinity(p.pid) for p in env._processes] == [{cpus[0]}, {cpus[1]}]
+        assert env.cpus == cpus
+        assert [os.sched_getaffinity(p.pid) for p in env._processes] == [{cpu} for cpu in cpus]
         assert os.sched_getaffinity(0) == set(cpus)  # the learner itself stays free
     finally:
         env.close()

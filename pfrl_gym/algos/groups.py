@@ -537,6 +537,7 @@ def make_group_vec_env(
     success_key: str | None = None,
     base_wrapper: Callable[[gym.Env], gym.Env] | None = None,
     n_workers: int = 1,
+    pin_workers: bool = True,
 ) -> GroupRolloutEnv:
     """A :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
 
@@ -562,6 +563,8 @@ def make_group_vec_env(
         wrappers, so it sees single env steps on raw observations (e.g. online PF-AWR's step recorder).
     :param n_workers: processes the member envs step in (1: this process;
         :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv` otherwise). Same episodes either way.
+    :param pin_workers: pin each worker to its own CPU where the process has exactly ``n_workers``
+        (:func:`~pfrl_gym.algos.rollout_workers.worker_cpus`).
     """
     ids = [env_ids] if isinstance(env_ids, str) else list(env_ids)
     if not ids or not all(isinstance(env_id, str) for env_id in ids):
@@ -598,7 +601,9 @@ def make_group_vec_env(
             )
         from pfrl_gym.algos.rollout_workers import WorkerGroupRolloutEnv
 
-        return WorkerGroupRolloutEnv(specs, group_size, seed=seed, env_ids=group_env_ids, n_workers=n_workers)
+        return WorkerGroupRolloutEnv(
+            specs, group_size, seed=seed, env_ids=group_env_ids, n_workers=n_workers, pin_workers=pin_workers
+        )
     envs = [spec.build(base_wrapper) for spec in specs]
     return GroupRolloutEnv(envs, group_size, seed=seed, env_ids=group_env_ids)
 

@@ -8,8 +8,9 @@ holds a contiguous slice of the member envs and, per decision step, receives the
 its active envs and returns their observations, rewards, ends, success flags and executed env
 steps in one pipe round trip. Each env is reset with its group's seed wherever it lives, so the
 same seed gives bit-identical episodes for any number of workers (a test checks it). On Linux,
-worker ``k`` is pinned to the ``k``-th CPU the learner may run on (:func:`worker_cpus`): the
-workers sleep while the learner samples and the scheduler tended to wake both on one CPU.
+where the learner may run on exactly ``n_workers`` CPUs, worker ``k`` is pinned to the ``k``-th
+(:func:`worker_cpus`): the workers sleep while the learner samples and the scheduler tended to
+wake both on one CPU.
 
 Failure handling: a worker that raises sends its traceback and the learner raises
 :class:`RolloutWorkerError` naming the worker; a worker that dies (killed, out of memory) is
@@ -57,15 +58,18 @@ def split_evenly(n_items: int, n_parts: int) -> list[range]:
 
 
 def worker_cpus(n_workers: int) -> list[int | None]:
-    """The CPU each of ``n_workers`` workers is pinned to: one each of this process's CPUs, in order.
+    """The CPU each of ``n_workers`` workers is pinned to: this process's CPUs, one each.
 
-    ``None`` for every worker (no pinning) where the OS cannot pin (not Linux) or there are fewer
-    CPUs than workers (pinned, two would share a CPU the scheduler could not relieve).
+    Pinned only where this process may run on exactly ``n_workers`` CPUs (Linux): a run given
+    its own cores (a 2-core machine and 2 workers, or ``taskset -c 2,3`` for 2 workers). With
+    more CPUs, several runs side by side would otherwise all pin to the same first ones; with
+    fewer, two workers would share a CPU the scheduler could not relieve. ``None`` (not pinned)
+    for every worker otherwise.
     """
     if not hasattr(os, "sched_getaffinity"):
         return [None] * n_workers
     cpus = sorted(os.sched_getaffinity(0))
-    return cpus[:n_workers] if len(cpus) >= n_workers else [None] * n_workers
+    return list(cpus) if len(cpus) == n_workers else [None] * n_workers
 
 
 def _member_state(env: gym.Env) -> tuple[str | None, str | None]:
@@ -86,7 +90,10 @@ def _worker_main(
     """A worker's loop: build its envs, then answer ``reset`` / ``step`` / ``close`` until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the learner's to handle
     if cpu is not None:
-        os.sched_setaffinity(0, {cpu})
+        try:
+            os.sched_setaffinity(0, {cpu})
+        except OSError:  # the CPU was taken away since the learner looked (a cpuset change): run unpinned
+            pass
     envs: list[gym.Env] = []
     try:
         import pfrl_gym  # noqa: F401  (registers the envs in this process)
@@ -171,11 +178,11 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
     :param n_workers: worker processes (at most one per env).
     :param start_method: multiprocessing start method (``None``: ``forkserver`` where available,
         else ``spawn``; both start clean processes, safe beside torch's threads).
-    :param pin_workers: pin worker ``k`` to the ``k``-th CPU this process may run on (Linux, and
-        only when there are at least as many CPUs as workers; :func:`worker_cpus`). Workers
-        sleep while the learner samples, and on wake-up the scheduler often put both on one
-        CPU: on 2 cores pinned workers gave 1.79-1.91x one process, unpinned 1.49-1.69x
-        (``benchmarks/rollout_throughput.md``).
+    :param pin_workers: pin worker ``k`` to the ``k``-th CPU this process may run on, where it may
+        run on exactly ``n_workers`` CPUs (Linux; :func:`worker_cpus`). Workers sleep while the
+        learner samples, and on wake-up the scheduler often put both on one CPU: on 2 cores, 2
+        workers gave 1.55x (Meta-World) and 1.52x (ALOHA) one process unpinned, 1.82x and 1.80x
+        pinned (medians of 4 passes, ``benchmarks/rollout_throughput.md``).
     """
 
     def __init__(

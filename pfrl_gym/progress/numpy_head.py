@@ -42,13 +42,13 @@ class _NormalisedLinear:
     ``LN(x) = x_hat * w + b`` with ``x_hat = (x - mean) / sqrt(var + eps)``, so
     ``W LN(x) + c = ((x - mean) (diag(w) W^T)) / sqrt(var + eps) + (W b + c)``: one centring,
     one matmul and the scale applied to the (usually narrower or equal) output. ``norm=None``
-    is a plain ``Linear``. ``output_scale`` multiplies the map (a constant folded in from the
-    activation before it). One row (a 1-d ``x``) takes a path of BLAS dot products and Python
+    is a plain ``Linear``. ``input_scale`` multiplies the input (folded into the weights: a
+    constant of the activation before it). One row (a 1-d ``x``) takes a path of BLAS dot products and Python
     scalars: at one row numpy's per-call cost, not the arithmetic, is what a step pays.
     """
 
-    def __init__(self, linear: nn.Linear, norm: nn.LayerNorm | None = None, output_scale: float = 1.0):
-        weight_t, bias = _array(linear.weight).T * np.float32(output_scale), _array(linear.bias)
+    def __init__(self, linear: nn.Linear, norm: nn.LayerNorm | None = None, input_scale: float = 1.0):
+        weight_t, bias = _array(linear.weight).T * np.float32(input_scale), _array(linear.bias)
         self.eps = None
         if norm is not None:
             scale, shift = _array(norm.weight), _array(norm.bias)
@@ -67,9 +67,9 @@ class _NormalisedLinear:
             y = x @ self.weight_t
             y *= 1.0 / math.sqrt(float(np.dot(x, x)) / len(x) + self.eps)
         else:
-            x = x - (x @ self.mean_weights)[:, None]
+            x = x - (x @ self.mean_weights)[..., None]
             y = x @ self.weight_t
-            y /= np.sqrt((x * x) @ self.mean_weights + np.float32(self.eps))[:, None]
+            y /= np.sqrt((x * x) @ self.mean_weights + np.float32(self.eps))[..., None]
         y += self.bias
         return y
 
@@ -96,7 +96,7 @@ class NumpyResidualMLP:
         self.input = _NormalisedLinear(mlp.input)
         # fc2 carries gelu's 1/2 (see _twice_gelu)
         self.blocks = [
-            (_NormalisedLinear(b.fc1, b.norm), _NormalisedLinear(b.fc2, output_scale=0.5)) for b in mlp.blocks
+            (_NormalisedLinear(b.fc1, b.norm), _NormalisedLinear(b.fc2, input_scale=0.5)) for b in mlp.blocks
         ]
         self.output = _NormalisedLinear(mlp.output, mlp.norm)
 

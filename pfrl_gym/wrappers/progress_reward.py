@@ -312,10 +312,12 @@ class ProgressShaper:
         return shaped
 
     def step_one(self, next_observation: Any, reward: float, done: bool, info: dict[str, Any]) -> float:
-        """:meth:`on_step` of a one-env shaper on Python scalars: the same arithmetic and info entries.
+        """:meth:`on_step` of a one-env shaper on Python scalars: the same info entries, values to float32 rounding.
 
         The ``gymnasium.Wrapper``'s path: at one env the per-env arrays' numpy calls cost as much
-        as the field's forward (``benchmarks/wrapper_overhead.md``).
+        as the field's forward (``benchmarks/wrapper_overhead.md``). The advantage is computed
+        in double precision and rounded once, and the head runs its one-row form, so values can
+        differ from :meth:`on_step`'s in the last float32 bit.
         """
         if self.n_envs != 1:
             raise ValueError(f"step_one steps a one-env shaper; this one has {self.n_envs} envs (use on_step)")
@@ -326,7 +328,7 @@ class ProgressShaper:
         advantage = float(np.float32(self._advantage(float(self.values[0]), next_value))) if ready else 0.0
         self._record_step(0, state, advantage, next_value, ready, info)
         if self.mode != "info":
-            info["env_reward"] = float(reward)
+            info["env_reward"] = float(np.float32(reward))
         self.values[0], self.ready[0] = next_value, next_ready
         self.steps += 1
         if done:
