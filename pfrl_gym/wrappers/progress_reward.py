@@ -302,9 +302,9 @@ class ProgressShaper:
         rewards = np.asarray(rewards, dtype=np.float32)
         shaped = self._shape(rewards, advantages)
         for i, info in enumerate(infos):
-            self._record_step(i, states[i], float(advantages[i]), float(next_values[i]), bool(ready[i]), info)
-            if self.mode != "info":
-                info["env_reward"] = float(rewards[i])
+            self._record_step(
+                i, states[i], float(advantages[i]), float(next_values[i]), bool(ready[i]), rewards[i], info
+            )
         self.values, self.ready = next_values, next_ready
         self.steps += 1
         for i in np.flatnonzero(dones):
@@ -326,9 +326,7 @@ class ProgressShaper:
         next_value, next_ready = self._value_one(state)
         ready = next_ready and bool(self.ready[0])
         advantage = float(np.float32(self._advantage(float(self.values[0]), next_value))) if ready else 0.0
-        self._record_step(0, state, advantage, next_value, ready, info)
-        if self.mode != "info":
-            info["env_reward"] = float(np.float32(reward))
+        self._record_step(0, state, advantage, next_value, ready, reward, info)
         self.values[0], self.ready[0] = next_value, next_ready
         self.steps += 1
         if done:
@@ -336,9 +334,19 @@ class ProgressShaper:
         return float(np.float32(self._shape(np.float32(reward), np.float32(advantage))))
 
     def _record_step(
-        self, env_index: int, state: np.ndarray, advantage: float, value: float, ready: bool, info: dict[str, Any]
+        self,
+        env_index: int,
+        state: np.ndarray,
+        advantage: float,
+        value: float,
+        ready: bool,
+        reward: float,
+        info: dict[str, Any],
     ) -> None:
-        """Append the reached state to the env's episode and write the step's progress entries into ``info``."""
+        """Append the reached state to the env's episode and write the step's entries into ``info``.
+
+        The progress entries, and the env's own reward (float32) wherever ``mode`` changes the reward.
+        """
         episode = self.episodes[env_index]
         if self.goal_env and self.features == self._default_features:
             info["progress_achieved_goal"] = episode[-1]
@@ -346,6 +354,8 @@ class ProgressShaper:
         info["progress_advantage"] = advantage
         info["progress_value"] = value
         info["progress_ready"] = ready
+        if self.mode != "info":
+            info["env_reward"] = float(np.float32(reward))
 
     def _advantage(self, values: np.ndarray, next_values: np.ndarray) -> np.ndarray:
         """``A = -1 + gamma V(s') - V(s)`` (eq. progress_advantage for one step, discounted potential)."""
