@@ -85,6 +85,28 @@ def test_a_changed_zoo_default_changes_the_fingerprint(tmp_path, monkeypatch):
     assert suite.fingerprint("bc_grpo", task) != before["bc_grpo"]
 
 
+def test_auto_workers_resolve_to_the_runs_share_and_leave_the_fingerprint_alone(tmp_path, monkeypatch):
+    import shutil
+
+    from pfrl_gym.zoo import config
+    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.benchmark.runs import _with_workers
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="s", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0,))
+    key = RunKey(task, "bc_grpo", 0)
+    assert _with_workers(suite, key, 2) == {}  # PointReach's config keeps the in-process default
+    before = suite.fingerprint("bc_grpo", task)
+    shutil.copytree(config.config_dir(), tmp_path / "zoo_configs")
+    grpo = tmp_path / "zoo_configs" / "grpo.yml"
+    grpo.write_text(grpo.read_text().replace("n_timesteps: 20000\n", "n_timesteps: 20000\n  n_workers: auto\n", 1))
+    monkeypatch.setattr(config, "config_dir", lambda: tmp_path / "zoo_configs")
+    assert config.resolve_config(get_algo("grpo"), task).hyperparams["n_workers"] == "auto"
+    assert _with_workers(suite, key, 2) == {"n_workers": 2}
+    assert _with_workers(suite, RunKey(task, "bc", 0), 2) == {}  # no group envs
+    assert suite.fingerprint("bc_grpo", task) == before  # the same episodes for any worker count
+
+
 def test_verdicts_need_a_margin_beyond_the_seed_spread():
     assert verdict(np.array([0.8, 0.8, 0.8]), np.array([0.5, 0.5, 0.5])) == "wins"
     assert verdict(np.array([0.5, 0.5, 0.5]), np.array([0.8, 0.8, 0.8])) == "loses"

@@ -11,8 +11,15 @@ import numpy as np
 import pytest
 
 import pfrl_gym  # noqa: F401  (registers env ids)
-from pfrl_gym.algos.groups import make_group_vec_env
-from pfrl_gym.algos.rollout_workers import RolloutWorkerError, WorkerGroupRolloutEnv, split_evenly, worker_cpus
+from pfrl_gym.algos import rollout_workers
+from pfrl_gym.algos.groups import GroupRolloutEnv, make_group_vec_env
+from pfrl_gym.algos.rollout_workers import (
+    RolloutWorkerError,
+    WorkerGroupRolloutEnv,
+    resolve_n_workers,
+    split_evenly,
+    worker_cpus,
+)
 
 POINT_REACH = "pfrl_gym/PointReach-v0"
 
@@ -93,6 +100,27 @@ def test_a_killed_worker_ends_the_rollout_with_a_clear_error_and_no_orphans():
         time.sleep(0.1)
     assert not multiprocessing.active_children()
     env.close()  # closing again is harmless
+
+
+def test_auto_workers_take_one_per_usable_cpu_and_at_most_one_per_env(monkeypatch):
+    monkeypatch.setattr(rollout_workers, "usable_cpus", lambda: 4)
+    assert resolve_n_workers("auto", 32) == 4
+    assert resolve_n_workers("auto", 3) == 3  # no worker without an env
+    assert resolve_n_workers(2, 32) == 2
+    monkeypatch.setattr(rollout_workers, "usable_cpus", lambda: 1)
+    assert resolve_n_workers("auto", 32) == 1
+    for bad in (0, "two", 1.5, True):
+        with pytest.raises(ValueError, match="n_workers must be a positive int"):
+            resolve_n_workers(bad, 8)
+
+
+def test_auto_workers_with_a_base_wrapper_step_in_this_process(monkeypatch):
+    monkeypatch.setattr(rollout_workers, "usable_cpus", lambda: 2)
+    env = make_group_vec_env(POINT_REACH, 2, 2, base_wrapper=lambda env: env, n_workers="auto")
+    try:
+        assert type(env) is GroupRolloutEnv  # online PF-AWR's recorder lives in the member envs
+    finally:
+        env.close()
 
 
 def test_workers_cannot_carry_a_base_wrapper():

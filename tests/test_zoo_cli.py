@@ -420,6 +420,30 @@ def test_workers_flag_sets_n_workers_of_the_group_algorithms_only():
     assert cli._train_options(args).hyperparams == {"n_epochs": 2, "n_workers": 2}
     with pytest.raises(ZooError, match="--workers steps the group envs of pf_grpo and grpo; bc has none"):
         cli._train_options(parser.parse_args(["train", "--algo", "bc", "--env", ENV, "--workers", "2"]))
+    args = parser.parse_args(["train", "--algo", "pf_grpo", "--env", ENV, "--workers", "auto"])
+    assert cli._train_options(args).hyperparams == {"n_workers": "auto"}
+    for bad in ("0", "two"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["train", "--algo", "grpo", "--env", ENV, "--workers", bad])
+
+
+def test_n_workers_auto_is_the_metaworld_default_and_a_valid_value_only_as_auto():
+    assert resolve_config(get_algo("pf_grpo"), "pfrl_gym/MetaWorld-door-open-v3").hyperparams["n_workers"] == "auto"
+    assert resolve_config(get_algo("grpo"), "pfrl_gym/AlohaInsertion-v0").hyperparams["n_workers"] == "auto"
+    assert "n_workers" not in resolve_config(get_algo("grpo"), ENV).hyperparams  # PointReach: in-process
+    with pytest.raises(ZooError, match="n_workers .* must be an int"):
+        resolve_config(get_algo("grpo"), ENV, overrides={"n_workers": "many"})
+    with pytest.raises(ZooError, match="n_workers .* must be > 0"):
+        resolve_config(get_algo("grpo"), ENV, overrides={"n_workers": 0})
+
+
+def test_seeds_side_by_side_share_the_cpus_of_auto_workers(monkeypatch):
+    from pfrl_gym.algos import rollout_workers
+    from pfrl_gym.zoo.executors import workers_per_run
+
+    monkeypatch.setattr(rollout_workers, "usable_cpus", lambda: 8)
+    assert [workers_per_run(jobs) for jobs in (1, 2, 3, 8, 16)] == [8, 4, 2, 1, 1]
+    assert workers_per_run(2, ray=True) == 1
 
 
 def test_evaluation_seeds_follow_the_metaworld_protocol():

@@ -45,6 +45,7 @@ from pfrl_gym.wrappers.instruction import InstructionWrapper, flat_observation_d
 from pfrl_gym.wrappers.success import read_success
 
 __all__ = [
+    "AUTO_WORKERS",
     "GroupEpisode",
     "GroupRolloutEnv",
     "MemberSpec",
@@ -53,6 +54,9 @@ __all__ = [
     "RolloutStats",
     "make_group_vec_env",
 ]
+
+#: ``n_workers`` value for one rollout worker per CPU this process may use (at most one per env)
+AUTO_WORKERS = "auto"
 
 ObservationBatch = dict[str, np.ndarray] | np.ndarray
 """A batch of observations in VecEnv layout: an ``(N, ...)`` array, or a dict of them for Dict spaces."""
@@ -536,7 +540,7 @@ def make_group_vec_env(
     max_episode_steps: int | None = None,
     success_key: str | None = None,
     base_wrapper: Callable[[gym.Env], gym.Env] | None = None,
-    n_workers: int = 1,
+    n_workers: int | str = 1,
     pin_workers: bool = True,
 ) -> GroupRolloutEnv:
     """A :class:`GroupRolloutEnv` of ``gym.make(env_id) -> InstructionWrapper -> ActionChunkWrapper`` envs.
@@ -562,7 +566,9 @@ def make_group_vec_env(
     :param base_wrapper: applied to every ``gym.make`` result before the instruction and chunk
         wrappers, so it sees single env steps on raw observations (e.g. online PF-AWR's step recorder).
     :param n_workers: processes the member envs step in (1: this process;
-        :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv` otherwise). Same episodes either way.
+        :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv` otherwise), or ``"auto"``: one
+        per CPU this process may use, at most one per env, and 1 with a ``base_wrapper``
+        (:func:`~pfrl_gym.algos.rollout_workers.resolve_n_workers`). Same episodes either way.
     :param pin_workers: pin each worker to its own CPU where the process has exactly ``n_workers``
         (:func:`~pfrl_gym.algos.rollout_workers.worker_cpus`).
     """
@@ -592,6 +598,10 @@ def make_group_vec_env(
         for k in range(n_groups)
         for _ in range(group_size)
     ]
+    if n_workers == AUTO_WORKERS:
+        from pfrl_gym.algos.rollout_workers import resolve_n_workers
+
+        n_workers = 1 if base_wrapper is not None else resolve_n_workers(n_workers, len(specs))
     _check_positive_int(n_workers, "n_workers")
     if n_workers > 1:
         if base_wrapper is not None:

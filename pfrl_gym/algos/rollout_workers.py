@@ -38,10 +38,25 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pfrl_gym.algos.groups import GroupRolloutEnv, MemberSpec, _check_positive_int, _instruction, _write
+from pfrl_gym.algos.groups import (
+    AUTO_WORKERS,
+    GroupRolloutEnv,
+    MemberSpec,
+    _check_positive_int,
+    _instruction,
+    _write,
+)
 from pfrl_gym.wrappers.success import read_success
 
-__all__ = ["RolloutWorkerError", "WorkerGroupRolloutEnv", "split_evenly", "worker_cpus"]
+__all__ = [
+    "AUTO_WORKERS",
+    "RolloutWorkerError",
+    "WorkerGroupRolloutEnv",
+    "resolve_n_workers",
+    "split_evenly",
+    "usable_cpus",
+    "worker_cpus",
+]
 
 #: seconds between liveness checks while the learner waits for a worker's reply
 POLL_SECONDS = 1.0
@@ -55,6 +70,28 @@ def split_evenly(n_items: int, n_parts: int) -> list[range]:
     """``n_parts`` contiguous ranges covering ``range(n_items)``, sizes differing by at most one."""
     bounds = np.linspace(0, n_items, n_parts + 1).round().astype(int)
     return [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on: its affinity mask on Linux (``taskset``, a container's
+    cpuset), else ``os.cpu_count()``."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def resolve_n_workers(n_workers: int | str, n_envs: int) -> int:
+    """The worker count ``n_workers`` stands for: ``"auto"`` is one per usable CPU, at most ``n_envs``.
+
+    On a 2-core machine ``"auto"`` gives 2 workers, which step a Meta-World or ALOHA group 1.8x as
+    fast as one process (benchmarks/rollout_throughput.md); a run confined to one CPU gets 1.
+
+    :raises ValueError: for anything but a positive int or ``"auto"``.
+    """
+    if n_workers == AUTO_WORKERS:
+        return max(1, min(usable_cpus(), int(n_envs)))
+    _check_positive_int(n_workers, "n_workers")
+    return int(n_workers)
 
 
 def worker_cpus(n_workers: int) -> list[int | None]:

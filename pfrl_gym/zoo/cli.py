@@ -145,10 +145,10 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--workers",
-        type=int,
+        type=_worker_count,
         default=None,
-        help="pf_grpo/grpo: processes the group envs step in (the n_workers key; default 1; the same "
-        "episodes for any N; give each run cores = workers, e.g. --jobs 1 --workers 2 on 2 cores)",
+        help="pf_grpo/grpo: processes the group envs step in (the n_workers key), N or 'auto' (one per "
+        "usable CPU: the Meta-World and ALOHA default; PointReach: 1); the same episodes for any N",
     )
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: progress and logs")
     several = parser.add_argument_group("several seeds (docs/scaling.md)")
@@ -277,6 +277,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 # ----------------------------------------------------------------------------------- handlers
 
+
+def _worker_count(text: str) -> int | str:
+    """``--workers``: a positive int or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        count = int(text)
+    except ValueError:
+        count = 0
+    if count < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive int or 'auto', got {text!r}")
+    return count
+
+
 #: algorithms whose group envs can step in worker processes (``--workers``)
 WORKER_ALGOS = ("pf_grpo", "grpo")
 _RESUME_KEEPS = ("resume", "n_timesteps", "log_folder", "algo", "env", "device", "num_threads", "handler", "command")
@@ -313,8 +327,6 @@ def _train_options(args: argparse.Namespace) -> TrainOptions:
     if args.workers is not None:
         if args.algo not in WORKER_ALGOS:
             raise ZooError(f"--workers steps the group envs of {' and '.join(WORKER_ALGOS)}; {args.algo} has none")
-        if args.workers < 1:
-            raise ZooError(f"--workers must be >= 1, got {args.workers}")
         hyperparams["n_workers"] = args.workers
     return TrainOptions(
         algo=args.algo,
@@ -377,11 +389,12 @@ def _train_seeds(args: argparse.Namespace, options: TrainOptions) -> int:
     """
     from concurrent.futures import as_completed
 
+    from pfrl_gym.algos.groups import AUTO_WORKERS
     from pfrl_gym.zoo.algos import get_algo
     from pfrl_gym.zoo.config import resolve_config
     from pfrl_gym.zoo.envs import check_env_id
     from pfrl_gym.zoo.errors import ZooError
-    from pfrl_gym.zoo.executors import RunResources, failure_message, make_executor
+    from pfrl_gym.zoo.executors import RunResources, failure_message, make_executor, workers_per_run
 
     if args.seed != -1:
         raise ZooError(f"--seed {args.seed} and --seeds both choose seeds; keep one")
@@ -390,9 +403,12 @@ def _train_seeds(args: argparse.Namespace, options: TrainOptions) -> int:
         raise ZooError(f"--seeds repeats {', '.join(map(str, repeated))}; give each seed once")
     spec = get_algo(options.algo)  # flag mistakes fail here once, not in every worker
     check_env_id(options.env_id)
-    resolve_config(
+    config = resolve_config(
         spec, options.env_id, options.conf_file, options.hyperparams, options.env_kwargs, options.n_timesteps
     )
+    if config.hyperparams.get("n_workers") == AUTO_WORKERS:  # seeds side by side share the CPUs
+        hyperparams = {**options.hyperparams, "n_workers": workers_per_run(args.jobs, args.ray)}
+        options = replace(options, hyperparams=hyperparams)
     resources = RunResources(
         cpus=float(max(args.num_threads, 1)), gpus=1.0 if options.device.startswith("cuda") else 0.0
     )

@@ -206,23 +206,27 @@ _POSITIVE_KEYS = frozenset(
     {
         "learning_rate", "batch_size", "n_steps", "n_epochs", "n_groups", "group_size", "pf_batch_size",
         "buffer_size", "gradient_steps_per_iteration", "episodes_per_iteration", "beta", "weight_max",
-        "temperature", "target_kl", "max_grad_norm",
+        "temperature", "target_kl", "max_grad_norm", "n_workers",
     }
 )  # fmt: skip
+#: int hyperparameters that also take ``"auto"`` (n_workers: one rollout worker per usable CPU)
+_AUTO_KEYS = frozenset({"n_workers"})
 
 
 def _check_values(spec: AlgoSpec, entry: Mapping[str, Any], where: str) -> None:
     """Types and ranges of the constructor arguments, read off the defaults of the constructor's signature.
 
     Run before any work (no run folder, no demos): an ``int`` default takes integers, a ``float``
-    default numbers (schedule keys also ``lin_<x>``), a ``bool`` default booleans; the keys of
-    :data:`_POSITIVE_KEYS` must be positive.
+    default numbers (schedule keys also ``lin_<x>``, the keys of :data:`_AUTO_KEYS` also
+    ``auto``), a ``bool`` default booleans; the keys of :data:`_POSITIVE_KEYS` must be positive.
     """
     parameters = inspect.signature(spec.algo_class.__init__).parameters
     for key, value in entry.items():
         default = parameters[key].default if key in parameters else inspect.Parameter.empty
         if key in _SCHEDULE_KEYS and isinstance(value, str):
             _schedule(value, key)  # raises on anything but lin_<x>
+            continue
+        if key in _AUTO_KEYS and value == "auto":
             continue
         if isinstance(default, bool):
             ok = isinstance(value, bool)

@@ -255,6 +255,16 @@ class RayExecutor(_ShutdownOnExit):
         return dict(self._ray.cluster_resources())
 
 
+def workers_per_run(jobs: int, ray: bool = False) -> int:
+    """What ``n_workers: auto`` stands for in each of ``jobs`` runs side by side: an equal share of
+    the CPUs this process may use (at least 1); 1 under Ray, whose tasks ask for their CPUs."""
+    if ray:
+        return 1
+    from pfrl_gym.algos.rollout_workers import usable_cpus
+
+    return max(1, usable_cpus() // max(1, int(jobs)))
+
+
 def make_executor(jobs: int = 1, ray: bool = False, ray_address: str | None = None) -> RunExecutor:
     """The executor of ``--jobs J [--ray [--ray-address A]]``: ``J`` local processes, or Ray tasks.
 

@@ -22,7 +22,7 @@ from pfrl_gym.algos.common import (
     make_field,
     progress_diagnostics,
 )
-from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
+from pfrl_gym.algos.groups import AUTO_WORKERS, GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
 from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
@@ -327,7 +327,8 @@ class PFGRPO(IterationLearner):
     :param chunk_size: ``H``, env steps per action chunk.
     :param env_kwargs: ``gym.make`` arguments of every env.
     :param n_workers: processes the group envs step in (1: this one; more:
-        :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv`, the same episodes).
+        :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv`, the same episodes);
+        ``"auto"``: one per CPU this process may use (the zoo's Meta-World and ALOHA default).
     :param lambda_prog: weight of ``A_prog`` (1.0; 0 is plain GRPO).
     :param use_grpo_advantage: include ``A_GRPO`` (False: "A_prog only").
     :param learning_rate: policy learning rate (or schedule).
@@ -400,7 +401,7 @@ class PFGRPO(IterationLearner):
         group_size: int = 8,
         chunk_size: int = 1,
         env_kwargs: dict[str, Any] | None = None,
-        n_workers: int = 1,
+        n_workers: int | str = 1,
         lambda_prog: float = 1.0,
         use_grpo_advantage: bool = True,
         learning_rate: float | Schedule = 1e-4,
@@ -487,7 +488,7 @@ class PFGRPO(IterationLearner):
         self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
         self.n_groups, self.group_size, self.chunk_size = n_groups, group_size, chunk_size
         self.env_kwargs = dict(env_kwargs or {})
-        self.n_workers = int(n_workers)
+        self.n_workers = n_workers if n_workers == AUTO_WORKERS else int(n_workers)
         self.lambda_prog, self.use_grpo_advantage = float(lambda_prog), use_grpo_advantage
         self.n_epochs, self.batch_size = n_epochs, batch_size
         self.clip_range_low, self.clip_range_high = clip_range_low, clip_range_high

@@ -56,7 +56,7 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
 
     from pfrl_gym.zoo.benchmark.runner import run_suite
     from pfrl_gym.zoo.benchmark.suite import list_suites, load_suite
-    from pfrl_gym.zoo.executors import make_executor
+    from pfrl_gym.zoo.executors import make_executor, workers_per_run
 
     if args.list:
         print("\n".join(list_suites()))
@@ -79,7 +79,15 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         return 0
     executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
     try:
-        outcome = run_suite(suite, out, executor, command, threads=args.num_threads, report=args.report)
+        outcome = run_suite(
+            suite,
+            out,
+            executor,
+            command,
+            threads=args.num_threads,
+            report=args.report,
+            workers=workers_per_run(args.jobs, args.ray),
+        )
     finally:
         executor.shutdown()
     return 0 if outcome.ok else 1

@@ -100,11 +100,14 @@ def run_suite(
     threads: int = 1,
     verbose: int = 1,
     report: str | Path | None = None,
+    workers: int = 1,
 ) -> SuiteOutcome:
     """Run (or resume) ``suite`` into ``out_dir`` through ``executor`` and write its report.
 
     :param command: the command line, for the report's provenance.
     :param threads: torch threads per run (and the CPUs each run asks a Ray cluster for).
+    :param workers: rollout workers of a run whose zoo config says ``n_workers: auto``
+        (``pfrl-zoo benchmark`` gives each of its ``--jobs`` runs an equal share of the CPUs).
     :param report: where the markdown report goes (default ``<out_dir>/results.md``; see
         :func:`~pfrl_gym.zoo.benchmark.report.write_report`).
     """
@@ -135,7 +138,7 @@ def run_suite(
                 outcome.skipped[key] = f"its parent {parent.arm} did not finish"
             elif parent is None or parent in outcome.records:
                 waiting.remove(key)
-                future = executor.submit(execute_run, suite, key, str(out), threads, 0, resources=resources)
+                future = executor.submit(execute_run, suite, key, str(out), threads, 0, workers, resources=resources)
                 running[future] = key
 
     submit_ready()

@@ -131,7 +131,7 @@ def read_diagnostics(run_path: Path, keys: Sequence[str] = DIAGNOSTIC_KEYS) -> d
     return found
 
 
-def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: int) -> RunRecord:
+def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: int, workers: int) -> RunRecord:
     """Train the arm through ``pfrl-zoo train`` and read its evaluations back."""
     from pfrl_gym.zoo.runs import TrainOptions
     from pfrl_gym.zoo.train import train
@@ -148,7 +148,7 @@ def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: 
         seed=key.seed,
         eval_freq=EVALUATE_AT_END_ONLY if offline else max(1, steps // suite.curve_points),
         eval_episodes=suite.eval_episodes,
-        hyperparams=suite.arm_hyperparams(key.arm),
+        hyperparams=_with_workers(suite, key, workers),
         env_kwargs=dict(suite.env_kwargs),
         dataset=str(demos_dir(out_dir, key.task).resolve()) if offline else None,
         pretrained=parent["run_path"] if parent is not None else None,
@@ -176,6 +176,22 @@ def _train_run(suite: Suite, key: RunKey, folder: Path, out_dir: Path, verbose: 
     }
 
 
+def _with_workers(suite: Suite, key: RunKey, workers: int) -> dict[str, Any]:
+    """The arm's hyperparameters, with ``n_workers: auto`` of its zoo config resolved to ``workers``."""
+    hyperparams = suite.arm_hyperparams(key.arm)
+    algo = ARMS[key.arm].algo
+    if algo is None:
+        return hyperparams
+    from pfrl_gym.algos.groups import AUTO_WORKERS
+    from pfrl_gym.zoo.algos import get_algo
+    from pfrl_gym.zoo.config import resolve_config
+
+    config = resolve_config(get_algo(algo), key.task, overrides=hyperparams)
+    if config.hyperparams.get("n_workers") == AUTO_WORKERS:
+        hyperparams["n_workers"] = workers
+    return hyperparams
+
+
 def _parent_record(out_dir: Path, key: RunKey) -> RunRecord | None:
     if key.parent is None:
         return None
@@ -185,8 +201,13 @@ def _parent_record(out_dir: Path, key: RunKey) -> RunRecord | None:
     return record
 
 
-def execute_run(suite: Suite, key: RunKey, out_dir: str, threads: int = 1, verbose: int = 0) -> RunRecord:
+def execute_run(
+    suite: Suite, key: RunKey, out_dir: str, threads: int = 1, verbose: int = 0, workers: int = 1
+) -> RunRecord:
     """Run ``key`` of ``suite`` into its folder under ``out_dir`` and return (and save) its record.
+
+    ``workers``: the rollout workers ``n_workers: auto`` stands for in this run (its share of the
+    CPUs beside the other runs); the episodes are the same for any value.
 
     A failure leaves ``error.txt`` (traceback) and no record, and re-raises. Safe to call in
     a fresh process (it sets torch's threads and imports what it needs).
@@ -210,7 +231,7 @@ def execute_run(suite: Suite, key: RunKey, out_dir: str, threads: int = 1, verbo
 
             body = progress_quality_run(suite, key, folder, _parent_record(out, key), demos_dir(out, key.task))
         else:
-            body = _train_run(suite, key, folder, out, verbose)
+            body = _train_run(suite, key, folder, out, verbose, workers)
     except BaseException:
         (folder / ERROR_FILE).write_text(traceback.format_exc())
         raise

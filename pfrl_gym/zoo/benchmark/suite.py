@@ -180,7 +180,8 @@ class Suite:
         """What the arm's run reads from ``zoo_configs/<algo>.yml`` for ``task``, after the suite's overrides.
 
         Part of the fingerprint, so a changed zoo default reruns the runs it changes (``n_timesteps``
-        is left out: the suite sets the budget).
+        is left out: the suite sets the budget; so is ``n_workers``, which gives the same episodes
+        for any value).
         """
         algo = ARMS[arm].algo
         if algo is None:
@@ -194,6 +195,7 @@ class Suite:
             return {"error": str(error)}
         for key in ("n_timesteps", "source"):
             config.pop(key)
+        config.get("hyperparams", {}).pop("n_workers", None)
         return config
 
     def fingerprint(self, arm: str, task: str) -> str:
