@@ -55,6 +55,7 @@ ARMS = (
     "pf_awr_pertask",
     "pf_awr_success",
     "pf_awr_beta05",
+    "pf_awr_fnone",
     "bc_transformer",
     "reference",
 )
@@ -66,6 +67,7 @@ ARM_LABELS = {
     "pf_awr": "PF-AWR",
     "pf_awr_success": "PF-AWR (successes only)",
     "pf_awr_beta05": "PF-AWR (beta 0.5, clip 20)",
+    "pf_awr_fnone": "PF-AWR (failures as negatives only)",
     "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
 }
@@ -78,6 +80,8 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "pf_awr": ("pf_awr", {}),
     "pf_awr_success": ("pf_awr", {"imitate_failures": False}),
     "pf_awr_beta05": ("pf_awr", {"beta": 0.5, "weight_max": 20.0}),
+    # the field trains failed demos only as contrastive negatives (PF-GRPO's Meta-World default)
+    "pf_awr_fnone": ("pf_awr", {"field_kwargs": {"hidden_dim": 256, "failure_targets": "none"}}),
     "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
     "bc_pertask": ("bc", {"policy_kwargs": PER_TASK_POLICY}),
     "pf_awr_pertask": ("pf_awr", {"policy_kwargs": PER_TASK_POLICY}),
