@@ -56,6 +56,7 @@ ARMS = (
     "pf_awr_success",
     "pf_awr_beta05",
     "pf_awr_fnone",
+    "bc_taskinput",
     "bc_transformer",
     "reference",
 )
@@ -68,11 +69,14 @@ ARM_LABELS = {
     "pf_awr_success": "PF-AWR (successes only)",
     "pf_awr_beta05": "PF-AWR (beta 0.5, clip 20)",
     "pf_awr_fnone": "PF-AWR (failures as negatives only)",
+    "bc_taskinput": "BC (per-task statistics and input layers)",
     "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
 }
 # the zoo configs' policy with each task's states standardised by that task's statistics
 PER_TASK_POLICY = {"trunk": "mlp", "mlp_hidden": [512, 512], "per_task_statistics": True}
+# ... and with one first-layer weight matrix per task on top of the shared one (MT10's ten tasks)
+TASK_INPUT_POLICY = {**PER_TASK_POLICY, "task_input_layers": 10}
 # the library arms: (algorithm, hyperparameters over the zoo config's)
 LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "bc": ("bc", {}),
@@ -85,6 +89,7 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
     "bc_pertask": ("bc", {"policy_kwargs": PER_TASK_POLICY}),
     "pf_awr_pertask": ("pf_awr", {"policy_kwargs": PER_TASK_POLICY}),
+    "bc_taskinput": ("bc", {"policy_kwargs": TASK_INPUT_POLICY}),
 }
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
 

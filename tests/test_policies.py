@@ -300,7 +300,7 @@ def test_per_task_statistics_standardise_each_task_by_its_own_data_and_survive_s
     th.testing.assert_close(policy.task_state_loc[0], th.as_tensor(states[:50].mean(0), dtype=th.float32))
     th.testing.assert_close(policy.task_state_scale[1], th.as_tensor(states[50:].std(0, ddof=1), dtype=th.float32))
     probe = {"state": np.full((3, 3), 5.0, np.float32), "task": np.array([0, 1, 2])}
-    loc, scale = policy._state_statistics(policy.layout.split(probe, policy.device)[1])
+    loc, scale = policy._state_statistics(policy._task_rows(policy.layout.split(probe, policy.device)[1]))
     th.testing.assert_close(loc[0], policy.task_state_loc[0])
     th.testing.assert_close(loc[1], policy.task_state_loc[1])
     th.testing.assert_close(loc[2], policy.state_loc)  # an unseen task: the pooled statistics
@@ -315,6 +315,46 @@ def test_per_task_statistics_standardise_each_task_by_its_own_data_and_survive_s
     assert loaded.per_task_statistics
     th.testing.assert_close(loaded.features(probe), policy.features(probe))
     th.testing.assert_close(loaded(flat, deterministic=True)[0], policy(flat, deterministic=True)[0])
+
+
+def test_task_input_layers_give_each_task_of_the_data_its_own_first_layer(tmp_path):
+    space = spaces.Dict({"state": spaces.Box(-10, 10, (3,), np.float32), "task": spaces.Discrete(4)})
+    action_space = spaces.Box(-1, 1, (2,), np.float32)
+    rng = np.random.default_rng(0)
+    states = rng.standard_normal((90, 3)).astype(np.float32)
+    flat = flatten_observations(space, {"state": states, "task": np.repeat([0, 1, 2], 30)})
+    targets = th.as_tensor(np.tanh(states[:, :2] * np.repeat([1.0, -1.0, 0.5], 30)[:, None]), dtype=th.float32)
+    policy = ChunkedPolicy(space, action_space, trunk="mlp", mlp_hidden=(16,), task_input_layers=3)
+    with pytest.raises(ValueError, match="holds 3 tasks but the policy has task_input_layers=2"):
+        ChunkedPolicy(space, action_space, trunk="mlp", mlp_hidden=(16,), task_input_layers=2).fit_data_statistics(flat)
+    policy.fit_data_statistics(flat)
+    assert policy.task_contexts.tolist() == [[0], [1], [2]] and len(policy.task_state_loc) == 0  # pooled statistics
+    shared = ChunkedPolicy(space, action_space, trunk="mlp", mlp_hidden=(16,))
+    shared.load_state_dict({k: v for k, v in policy.state_dict().items() if k != "trunk.task_input"}, strict=False)
+    th.testing.assert_close(shared.features(flat), policy.features(flat))  # dW starts at zero
+
+    policy.imitation_loss(flat[:30], targets[:30]).mean().backward()  # task 0's rows only
+    grad = policy.trunk.task_input.grad
+    assert grad[0].abs().sum() > 0 and grad[1:].abs().sum() == 0
+    for _ in range(200):
+        policy.optimizer.zero_grad()
+        policy.imitation_loss(flat, targets).mean().backward()
+        policy.optimizer.step()
+    probe = {"state": np.ones((4, 3), np.float32), "task": np.array([0, 1, 2, 3])}
+    h = policy.features(probe)
+    assert not th.allclose(h[0], h[1])
+    state, context = policy.layout.split(probe, policy.device)
+    with th.no_grad():
+        shared_only = policy.trunk((state - policy.state_loc) / policy.state_scale, context)  # no task rows
+    th.testing.assert_close(h[3], shared_only[3])  # a task the data did not hold: the shared first layer only
+    assert not th.allclose(h[0], shared_only[0])
+
+    policy.save(tmp_path / "policy.pt")
+    loaded = ChunkedPolicy.load(tmp_path / "policy.pt", device="cpu")
+    assert loaded.task_input_layers == 3
+    th.testing.assert_close(loaded(flat, deterministic=True)[0], policy(flat, deterministic=True)[0])
+    with pytest.raises(ValueError, match="needs the MLP trunk"):
+        ChunkedPolicy(space, action_space, trunk="transformer", task_input_layers=3)
 
 
 def test_a_policy_saved_before_per_task_statistics_loads_unchanged(demos):

@@ -70,6 +70,12 @@ class ChunkedPolicy(BasePolicy):
         not hold by the pooled ones. One multi-task policy then sees each task's inputs at its own
         scale: on MT10 the pooled statistics spread reach-v3's goal positions over a sliver of
         the input range (benchmarks/imitation.md).
+    :param task_input_layers: give each of up to this many tasks of the data (the distinct
+        instructions or task indices :meth:`fit_data_statistics` sees) first-layer weights of its
+        own on the state, added to the shared ones (MLP trunk only; 0: none). The tasks of a
+        multi-task dataset then stop sharing one input layer: on MT10 with its ten tasks that
+        lifted reach-v3 (benchmarks/imitation.md). A task the data did not hold uses the
+        shared weights only.
     :param optimizer_class: optimiser (AdamW, as the paper).
     :param optimizer_kwargs: extra optimiser arguments, learning rate excluded.
     """
@@ -89,6 +95,7 @@ class ChunkedPolicy(BasePolicy):
         n_bins: int = 256,
         log_std_init: float = 0.0,
         per_task_statistics: bool = False,
+        task_input_layers: int = 0,
         optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
         optimizer_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = False,
@@ -113,12 +120,20 @@ class ChunkedPolicy(BasePolicy):
         self.state_token_dim, self.mlp_hidden = int(state_token_dim), tuple(int(n) for n in mlp_hidden)
         self.n_bins, self.log_std_init = int(n_bins), float(log_std_init)
         self.per_task_statistics = bool(per_task_statistics)
+        if isinstance(task_input_layers, bool) or int(task_input_layers) != task_input_layers or task_input_layers < 0:
+            raise ValueError(f"task_input_layers must be a non-negative int, got {task_input_layers!r}")
+        self.task_input_layers = int(task_input_layers)
+        if self.task_input_layers and (trunk != "mlp" or self.layout.context == "none"):
+            raise ValueError(
+                "task_input_layers needs the MLP trunk and observations that name their task (an "
+                f"instruction or a task index); got trunk={trunk!r} and {self.layout.context!r} context"
+            )
         self.action_dim = int(np.prod(action_space.shape))
 
         if trunk == "transformer":
             self.trunk = TransformerTrunk(self.layout, self.d_model, self.n_layers, self.n_heads, self.state_token_dim)
         else:
-            self.trunk = MlpTrunk(self.layout, self.d_model, self.mlp_hidden)
+            self.trunk = MlpTrunk(self.layout, self.d_model, self.mlp_hidden, self.task_input_layers)
         self.features_dim = self.trunk.features_dim
         self.head: ChunkHead
         if action_head == "gaussian":
@@ -129,7 +144,7 @@ class ChunkedPolicy(BasePolicy):
         # Input normalisation (identity until fit_data_statistics): buffers, so saved with the policy
         self.register_buffer("state_loc", th.zeros(self.layout.state_dim))
         self.register_buffer("state_scale", th.ones(self.layout.state_dim))
-        # per_task_statistics: one row per context of the data (none until fit_data_statistics)
+        # per_task_statistics / task_input_layers: one row per context of the data (none until fit_data_statistics)
         self.register_buffer("task_contexts", th.zeros(0, self.layout.context_length, dtype=th.long))
         self.register_buffer("task_state_loc", th.zeros(0, self.layout.state_dim))
         self.register_buffer("task_state_scale", th.ones(0, self.layout.state_dim))
@@ -157,6 +172,7 @@ class ChunkedPolicy(BasePolicy):
             n_bins=self.n_bins,
             log_std_init=self.log_std_init,
             per_task_statistics=self.per_task_statistics,
+            task_input_layers=self.task_input_layers,
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -183,15 +199,21 @@ class ChunkedPolicy(BasePolicy):
             raise ValueError("training observations hold NaN or inf: clean the dataset before training")
         self.state_loc.copy_(states.mean(dim=0))
         self.state_scale.copy_(states.std(dim=0).clamp(min=STATE_STD_FLOOR))
-        if self.per_task_statistics and context is not None:
+        if (self.per_task_statistics or self.task_input_layers) and context is not None:
             contexts, task_of_row = th.unique(context, dim=0, return_inverse=True)
+            if self.task_input_layers and len(contexts) > self.task_input_layers:
+                raise ValueError(
+                    f"the training data holds {len(contexts)} tasks but the policy has task_input_layers="
+                    f"{self.task_input_layers}: set it to at least {len(contexts)}"
+                )
+            self.task_contexts = contexts.to(self.device)
+        if self.per_task_statistics and context is not None:
             loc, scale = [], []
             for k in range(len(contexts)):
                 rows = states[task_of_row == k]
                 loc.append(rows.mean(dim=0))
                 # a task seen in one observation only keeps the pooled spread
                 scale.append(rows.std(dim=0).clamp(min=STATE_STD_FLOOR) if len(rows) > 1 else self.state_scale)
-            self.task_contexts = contexts.to(self.device)
             self.task_state_loc = th.stack(loc).to(self.device)
             self.task_state_scale = th.stack(scale).to(self.device)
         if action_chunks is not None and isinstance(self.head, GaussianChunkHead):
@@ -228,19 +250,28 @@ class ChunkedPolicy(BasePolicy):
     def _hidden(self, obs: Observation | PyTorchObs) -> th.Tensor:
         """Trunk readout ``h`` with gradient (for training), from normalised states."""
         state, context = self.layout.split(obs, self.device)
-        loc, scale = self._state_statistics(context)
+        task = self._task_rows(context)
+        loc, scale = self._state_statistics(task)
         state = ((state - loc) / scale).clamp(-NORMALIZED_STATE_CLIP, NORMALIZED_STATE_CLIP)
+        if self.task_input_layers:
+            return self.trunk(state, context, task)
         return self.trunk(state, context)
 
-    def _state_statistics(self, context: th.Tensor | None) -> tuple[th.Tensor, th.Tensor]:
-        """``(loc, scale)`` the states are standardised by: per row's task, or pooled."""
+    def _task_rows(self, context: th.Tensor | None) -> th.Tensor | None:
+        """Each row's task among the data's (``task_contexts``), ``-1`` for a task it did not hold;
+        ``None`` when no tasks were fitted."""
         if context is None or len(self.task_contexts) == 0:
-            return self.state_loc, self.state_scale
+            return None
         matches = (context[:, None, :] == self.task_contexts[None]).all(dim=2)  # (N, tasks)
-        known = matches.any(dim=1, keepdim=True)
-        task = matches.float().argmax(dim=1)
-        loc = th.where(known, self.task_state_loc[task], self.state_loc)
-        scale = th.where(known, self.task_state_scale[task], self.state_scale)
+        return th.where(matches.any(dim=1), matches.float().argmax(dim=1), -1)
+
+    def _state_statistics(self, task: th.Tensor | None) -> tuple[th.Tensor, th.Tensor]:
+        """``(loc, scale)`` the states are standardised by: per row's task, or pooled."""
+        if task is None or len(self.task_state_loc) == 0:
+            return self.state_loc, self.state_scale
+        known, rows = (task >= 0).unsqueeze(1), task.clamp(min=0)
+        loc = th.where(known, self.task_state_loc[rows], self.state_loc)
+        scale = th.where(known, self.task_state_scale[rows], self.state_scale)
         return loc, scale
 
     def _load_from_state_dict(self, state_dict: dict[str, th.Tensor], prefix: str, *args: Any, **kwargs: Any) -> None:

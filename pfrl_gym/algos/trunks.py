@@ -222,9 +222,16 @@ class TransformerTrunk(nn.Module):
 
 
 class MlpTrunk(nn.Module):
-    """MLP on ``[state, mean word embedding (or task embedding)]``; ``h`` is the last hidden layer."""
+    """MLP on ``[state, mean word embedding (or task embedding)]``; ``h`` is the last hidden layer.
 
-    def __init__(self, layout: ObservationLayout, embed_dim: int, hidden_sizes: Sequence[int]):
+    :param task_input_layers: tasks that get first-layer weights of their own, ``W + dW_k``
+        on the state (``dW_k`` starts at zero); a row's task comes from :meth:`forward`'s
+        ``task`` (``-1``: the shared ``W`` only). 0: every task shares the first layer.
+    """
+
+    def __init__(
+        self, layout: ObservationLayout, embed_dim: int, hidden_sizes: Sequence[int], task_input_layers: int = 0
+    ):
         super().__init__()
         if len(hidden_sizes) == 0:
             raise ValueError("mlp_hidden needs at least one layer size")
@@ -236,9 +243,28 @@ class MlpTrunk(nn.Module):
             size = hidden
         self.net = nn.Sequential(*layers)
         self.features_dim = int(size)
+        self.task_input = (
+            nn.Parameter(th.zeros(int(task_input_layers), layout.state_dim, int(hidden_sizes[0])))
+            if task_input_layers
+            else None
+        )
 
-    def forward(self, state: th.Tensor, context: th.Tensor | None) -> th.Tensor:
+    def forward(self, state: th.Tensor, context: th.Tensor | None, task: th.Tensor | None = None) -> th.Tensor:
         inputs = [state]
         if self.context is not None and context is not None:
             inputs.append(self.context.pooled(context))
-        return self.net(th.cat(inputs, dim=1))
+        x = th.cat(inputs, dim=1)
+        if self.task_input is None or task is None:
+            return self.net(x)
+        return self.net[1:](self.net[0](x) + self._task_input(state, task))
+
+    def _task_input(self, state: th.Tensor, task: th.Tensor) -> th.Tensor:
+        """``state @ dW_task`` of each row, ``(N, hidden)``; zero for ``task == -1``.
+
+        One matmul against every task's ``dW`` side by side, then each row's slice: on a
+        256-row batch it is cheaper than gathering a ``(D, hidden)`` matrix per row.
+        """
+        n_tasks, state_dim, hidden = self.task_input.shape
+        every = state @ self.task_input.permute(1, 0, 2).reshape(state_dim, n_tasks * hidden)
+        rows = every.view(len(state), n_tasks, hidden)[th.arange(len(state), device=state.device), task.clamp(min=0)]
+        return rows * (task >= 0).unsqueeze(1).to(rows.dtype)
