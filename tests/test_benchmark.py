@@ -107,6 +107,24 @@ def test_auto_workers_resolve_to_the_runs_share_and_leave_the_fingerprint_alone(
     assert suite.fingerprint("bc_grpo", task) == before  # the same episodes for any worker count
 
 
+def test_a_record_made_before_a_config_field_existed_still_counts(tmp_path):
+    from pfrl_gym.zoo.benchmark.runner import finished_records
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="s", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0,))
+    assert suite.zoo_config("bc", task)["demo_steps_after_success"] == 0
+    assert "demo_steps_after_success" not in suite.zoo_config("bc", task, legacy=True)
+    legacy = suite.fingerprint("bc_grpo", task, legacy=True)
+    assert legacy != suite.fingerprint("bc_grpo", task)
+    assert suite.accepted_fingerprints("bc_grpo", task) == {legacy, suite.fingerprint("bc_grpo", task)}
+    for arm, fingerprint in (("bc", suite.fingerprint("bc", task)), ("bc_grpo", legacy), ("bc_grpo", "other")):
+        folder = run_dir(tmp_path, RunKey(task, arm, 0))
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "result.json").write_text(json.dumps({"fingerprint": fingerprint, "success": 0.5}))
+        kept = finished_records(suite, tmp_path)
+        assert (RunKey(task, arm, 0) in kept) == (fingerprint != "other")
+
+
 def test_verdicts_need_a_margin_beyond_the_seed_spread():
     assert verdict(np.array([0.8, 0.8, 0.8]), np.array([0.5, 0.5, 0.5])) == "wins"
     assert verdict(np.array([0.5, 0.5, 0.5]), np.array([0.8, 0.8, 0.8])) == "loses"

@@ -69,7 +69,7 @@ def suite_keys(suite: Suite) -> list[RunKey]:
 
 def finished_records(suite: Suite, out: Path) -> dict[RunKey, RunRecord]:
     """The records under ``out`` made with the suite's current fingerprints."""
-    fingerprints = {(task, arm): suite.fingerprint(arm, task) for task in suite.tasks for arm in suite.arms}
+    fingerprints = {(task, arm): suite.accepted_fingerprints(arm, task) for task in suite.tasks for arm in suite.arms}
     records = {}
     for key in suite_keys(suite):  # the fingerprint does not depend on the seed
         record = read_record(out, key, fingerprints[key.task, key.arm])

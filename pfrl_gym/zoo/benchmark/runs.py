@@ -20,7 +20,7 @@ import json
 import os
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -97,14 +97,16 @@ def run_dir(out_dir: Path, key: RunKey) -> Path:
     return task_dir(out_dir, key.task) / key.arm / f"seed{key.seed}"
 
 
-def read_record(out_dir: Path, key: RunKey, fingerprint: str | None = None) -> RunRecord | None:
-    """The record of a finished run (``None`` if absent, unreadable, or made with another ``fingerprint``)."""
+def read_record(out_dir: Path, key: RunKey, fingerprints: Collection[str] | None = None) -> RunRecord | None:
+    """The record of a finished run (``None`` if absent, unreadable, or made with none of ``fingerprints``)."""
     path = run_dir(out_dir, key) / RESULT_FILE
     try:
         record = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if fingerprint is not None and record.get("fingerprint") != fingerprint:
+    if isinstance(fingerprints, str):
+        fingerprints = (fingerprints,)
+    if fingerprints is not None and record.get("fingerprint") not in fingerprints:
         return None
     return record
 

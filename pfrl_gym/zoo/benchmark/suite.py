@@ -35,9 +35,12 @@ import yaml
 from pfrl_gym.zoo.config import config_dir
 from pfrl_gym.zoo.errors import ZooError
 
-__all__ = ["ARMS", "Arm", "Suite", "SUITES_FILE", "list_suites", "load_suite"]
+__all__ = ["ARMS", "Arm", "FIELDS_ADDED_LATER", "Suite", "SUITES_FILE", "list_suites", "load_suite"]
 
 SUITES_FILE = "benchmarks.yml"
+#: run config fields added after benchmark records were first fingerprinted, with their defaults: a
+#: record made before one existed carries the hash without it (Suite.accepted_fingerprints)
+FIELDS_ADDED_LATER: dict[str, Any] = {"demo_steps_after_success": 0}
 
 Stage = Literal["offline", "online", "reference", "progress"]
 
@@ -176,12 +179,13 @@ class Suite:
     def arm_hyperparams(self, arm: str) -> dict[str, Any]:
         return dict(self.hyperparams.get(arm, {}))
 
-    def zoo_config(self, arm: str, task: str) -> dict[str, Any] | None:
+    def zoo_config(self, arm: str, task: str, legacy: bool = False) -> dict[str, Any] | None:
         """What the arm's run reads from ``zoo_configs/<algo>.yml`` for ``task``, after the suite's overrides.
 
         Part of the fingerprint, so a changed zoo default reruns the runs it changes (``n_timesteps``
         is left out: the suite sets the budget; so is ``n_workers``, which gives the same episodes
-        for any value).
+        for any value). ``legacy``: also without the fields of :data:`FIELDS_ADDED_LATER` that are
+        at their default, as the config read before those fields existed.
         """
         algo = ARMS[arm].algo
         if algo is None:
@@ -196,10 +200,24 @@ class Suite:
         for key in ("n_timesteps", "source"):
             config.pop(key)
         config.get("hyperparams", {}).pop("n_workers", None)
+        if legacy:
+            for key, default in FIELDS_ADDED_LATER.items():
+                if config.get(key) == default:
+                    config.pop(key)
         return config
 
-    def fingerprint(self, arm: str, task: str) -> str:
-        """Hash of everything one (task, arm) run depends on: a changed suite reruns what it changed."""
+    def accepted_fingerprints(self, arm: str, task: str) -> frozenset[str]:
+        """The fingerprints a finished record of (task, arm) may carry and still count: the current
+        one, and its ``legacy`` form (:meth:`fingerprint`) for records made before a field of
+        :data:`FIELDS_ADDED_LATER` existed (at its default the run is the same)."""
+        return frozenset({self.fingerprint(arm, task), self.fingerprint(arm, task, legacy=True)})
+
+    def fingerprint(self, arm: str, task: str, legacy: bool = False) -> str:
+        """Hash of everything one (task, arm) run depends on: a changed suite reruns what it changed.
+
+        ``legacy``: the hash as it was before the zoo config fields of :data:`FIELDS_ADDED_LATER`
+        existed (those fields at their default left out, here and in the parent's hash).
+        """
         relevant = {
             "task": task,
             "arm": arm,
@@ -208,10 +226,10 @@ class Suite:
             "offline_steps": self.offline_steps,
             "eval": [self.eval_episodes, self.curve_points],
             "hyperparams": self.arm_hyperparams(arm),
-            "zoo_config": self.zoo_config(arm, task),
+            "zoo_config": self.zoo_config(arm, task, legacy),
             "env_kwargs": dict(self.env_kwargs),
             "ablations": self.ablations if arm == "progress_heads" else None,
-            "parent": self.fingerprint(ARMS[arm].parent, task) if ARMS[arm].parent else None,
+            "parent": self.fingerprint(ARMS[arm].parent, task, legacy) if ARMS[arm].parent else None,
         }
         return hashlib.sha256(json.dumps(relevant, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
