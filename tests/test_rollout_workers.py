@@ -151,3 +151,53 @@ def test_pf_grpo_with_workers_learns_the_same_iteration():
     local, remote = one_iteration(1), one_iteration(2)
     assert local.keys() == remote.keys()
     assert all(np.array_equal(local[k].numpy(), remote[k].numpy()) for k in local)
+
+
+class _SlowController:
+    """A ``predict`` that moves the point toward its goal at a speed fixed by its state: episodes of
+    different lengths and outcomes, the same whether asked for one observation or a batch."""
+
+    def predict(self, observation, deterministic=True):
+        state = np.asarray(observation["state"], dtype=np.float32)
+        rows = state.reshape(-1, 4)
+        speed = 0.01 + 0.1 * np.abs(np.sin(7.0 * rows[:, 2:3]))
+        step = np.clip(speed * (rows[:, 2:4] - rows[:, :2]) / 0.1, -1.0, 1.0)
+        chunk = np.tile(step, 2)
+        return (chunk[0] if state.ndim == 1 else chunk), None
+
+
+def test_evaluation_on_the_rollout_workers_gives_the_single_env_episodes(tmp_path):
+    from stable_baselines3.common.logger import configure
+
+    from pfrl_gym.algos.pf_grpo import PFGRPO
+    from pfrl_gym.zoo.envs import EnvSetup
+    from pfrl_gym.zoo.evaluation import SuccessEvalCallback, evaluate, evaluate_on_group_env
+
+    group_env = make_group_vec_env(POINT_REACH, 2, 2, chunk_size=2, n_workers=2)
+    single_env = EnvSetup(POINT_REACH, chunk_size=2).make()
+    seeds = [11, 3, 7, 20, 5, 9, 14]  # 7 seeds on 4 member envs: a full batch and a partial one
+    try:
+        one_by_one = evaluate(_SlowController(), single_env, seeds)
+        batched = evaluate_on_group_env(_SlowController(), group_env, seeds)
+        assert batched.seeds.tolist() == seeds and batched.tasks.tolist() == one_by_one.tasks.tolist()
+        assert np.array_equal(batched.successes, one_by_one.successes)
+        assert np.array_equal(batched.lengths, one_by_one.lengths)
+        np.testing.assert_allclose(batched.returns, one_by_one.returns)
+        assert 0 < batched.successes.sum() < len(seeds) and len(set(batched.lengths)) > 2  # a test that can fail
+    finally:
+        group_env.close()
+
+    model = PFGRPO("ChunkedPolicy", POINT_REACH, n_groups=2, group_size=2, chunk_size=2, seed=0, n_workers=2)
+    model.set_logger(configure(None, []))
+    try:
+        callback = SuccessEvalCallback(single_env, seeds, 10, tmp_path, verbose=0, on_rollout_workers=True)
+        callback.init_callback(model)
+        assert callback._rollout_workers() is model.group_env
+        result = callback.evaluate_now()  # the model's own workers, one batched forward per step
+        assert len(result.successes) == len(seeds) and (tmp_path / "evaluations.npz").is_file()
+        in_process = SuccessEvalCallback(single_env, seeds, 10, tmp_path, verbose=0)
+        in_process.init_callback(model)
+        assert in_process._rollout_workers() is None
+    finally:
+        model.group_env.close()
+        single_env.close()

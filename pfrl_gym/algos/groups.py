@@ -458,6 +458,41 @@ class GroupRolloutEnv:
         )
         return episodes, stats
 
+    def run_seeded_episodes(
+        self, act: Callable[[ObservationBatch], np.ndarray], seeds: Sequence[int]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        """One episode per seed on the member envs, ``num_envs`` at a time (evaluation, no groups).
+
+        Member ``j`` of a batch resets with its seed, as a single env would with ``reset(seed=...)``;
+        members left over in the last batch are reset and then masked. ``act`` maps the batch of
+        active envs' observations to their ``(n, D)`` actions, which are clipped to the action space.
+
+        :return: ``(successes, returns, env_steps, tasks)``, one entry per seed, in seed order.
+        """
+        seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
+        successes = np.zeros(len(seeds), dtype=bool)
+        returns = np.zeros(len(seeds), dtype=np.float64)
+        lengths = np.zeros(len(seeds), dtype=np.int64)
+        tasks: list[str] = []
+        low, high = self.action_space.low.ravel(), self.action_space.high.ravel()
+        step_actions = np.zeros((self.num_envs, self.action_dim), dtype=self.action_space.dtype)
+        for start in range(0, len(seeds), self.num_envs):
+            batch = seeds[start : start + self.num_envs]
+            n = len(batch)
+            self._reset_members(np.concatenate([batch, np.full(self.num_envs - n, batch[-1])]))
+            self.active[:] = np.arange(self.num_envs) < n
+            self.successes[:], self.env_steps[:], self.returns[:] = False, 0, 0.0
+            tasks += [_task_name(self.envs[j], self.env_ids[self.group_ids[j]]) for j in range(n)]
+            while self.active.any():
+                index = np.flatnonzero(self.active)
+                actions = np.asarray(act(_take(self._obs, index)), dtype=np.float32).reshape(len(index), -1)
+                step_actions[index] = np.clip(actions, low, high)
+                self._advance(index, step_actions)
+            successes[start : start + n] = self.successes[:n]
+            returns[start : start + n] = self.returns[:n]
+            lengths[start : start + n] = self.env_steps[:n]
+        return successes, returns, lengths, tasks
+
     @property
     def chunk_size(self) -> int:
         """``H``: smallest env steps per decision of the members (1 for an env without ActionChunkWrapper)."""

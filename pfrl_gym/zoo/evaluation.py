@@ -18,6 +18,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
+from pfrl_gym.algos.groups import GroupRolloutEnv
 from pfrl_gym.progress.metrics import task_success_rates
 from pfrl_gym.wrappers.success import read_success
 from pfrl_gym.zoo.files import replace_atomically
@@ -29,6 +30,7 @@ __all__ = [
     "SuccessCurve",
     "SuccessEvalCallback",
     "evaluate",
+    "evaluate_on_group_env",
     "load_evaluations",
     "read_success_curve",
     "task_success_rates",
@@ -121,6 +123,28 @@ def evaluate(
     )
 
 
+def evaluate_on_group_env(
+    model: BaseAlgorithm, group_env: GroupRolloutEnv, seeds: Sequence[int], deterministic: bool = True
+) -> EvalResult:
+    """:func:`evaluate`'s episodes on the member envs of a group env (PF-GRPO's rollout workers),
+    ``num_envs`` at a time, with one batched ``model.predict`` per decision step.
+
+    The members must be the env :func:`evaluate` would get (the same id, kwargs and whole-chunk
+    ``ActionChunkWrapper``): each episode then starts from the same seed's state. Actions come
+    from one forward over the batch instead of one per env, so they can differ from
+    :func:`evaluate`'s in the last float bits.
+    """
+
+    def act(observations: Any) -> np.ndarray:
+        return model.predict(observations, deterministic=deterministic)[0]
+
+    successes, returns, lengths, tasks = group_env.run_seeded_episodes(act, seeds)
+    named = getattr(group_env.envs[0].unwrapped, "task_name", None) is not None  # as evaluate: None if unnamed
+    return EvalResult(
+        np.asarray(seeds, dtype=np.int64), successes, returns, lengths, np.asarray(tasks, dtype=str) if named else None
+    )
+
+
 def load_evaluations(run_dir: Path, up_to: int | None = None) -> dict[str, np.ndarray]:
     """A run's evaluation history (empty arrays if none), optionally only the entries at steps ``<= up_to``."""
     path = Path(run_dir) / EVALUATIONS_FILE
@@ -181,6 +205,10 @@ class SuccessEvalCallback(BaseCallback):
     :param run_dir: where ``evaluations.npz`` and ``best_model.zip`` go.
     :param deterministic: deterministic actions (Meta-World's protocol).
     :param history: a resumed run's earlier evaluations (:func:`load_evaluations`).
+    :param on_rollout_workers: run the episodes on the model's rollout worker processes when it
+        has them (``model.group_env`` a :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv`,
+        PF-GRPO / GRPO with ``n_workers > 1``; :func:`evaluate_on_group_env`), else on ``eval_env``.
+        Only for an ``eval_env`` that is the group env's member env (whole chunks).
     """
 
     def __init__(
@@ -192,8 +220,10 @@ class SuccessEvalCallback(BaseCallback):
         deterministic: bool = True,
         history: dict[str, np.ndarray] | None = None,
         verbose: int = 1,
+        on_rollout_workers: bool = False,
     ):
         super().__init__(verbose)
+        self.on_rollout_workers = bool(on_rollout_workers)
         if eval_freq < 1:
             raise ValueError(f"eval_freq must be >= 1 timestep, got {eval_freq}")
         self.eval_env = eval_env
@@ -239,11 +269,23 @@ class SuccessEvalCallback(BaseCallback):
         if not evaluated or evaluated[-1] != self.num_timesteps:
             self.evaluate_now()
 
+    def _rollout_workers(self) -> GroupRolloutEnv | None:
+        if not self.on_rollout_workers:
+            return None
+        from pfrl_gym.algos.rollout_workers import WorkerGroupRolloutEnv
+
+        group_env = getattr(self.model, "group_env", None)
+        return group_env if isinstance(group_env, WorkerGroupRolloutEnv) else None
+
     def evaluate_now(self) -> EvalResult:
         """Evaluate the current model now, log, save the history and maybe the best model."""
         best_before = self.best_score
         started = time.perf_counter()
-        result = evaluate(self.model, self.eval_env, self.seeds, self.deterministic)
+        workers = self._rollout_workers()
+        if workers is not None:
+            result = evaluate_on_group_env(self.model, workers, self.seeds, self.deterministic)
+        else:
+            result = evaluate(self.model, self.eval_env, self.seeds, self.deterministic)
         self.last_result = result
         for key, value in (
             ("seconds", time.perf_counter() - started),

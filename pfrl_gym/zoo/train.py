@@ -217,6 +217,8 @@ def _callbacks(
             run.path,
             history=history,
             verbose=options.verbose,
+            # PF-GRPO / GRPO roll out in the eval env's own member envs when chunks run whole
+            on_rollout_workers=setup.execute_steps is None and setup.temporal_ensemble is None,
         )
         callbacks.append(eval_callback)
     if options.save_freq > 0:
