@@ -394,7 +394,7 @@ def goals() -> str:
             lines.append(_verdict(bc, reference, f"BC >= reference, {_short(dataset.env_id)} ({group})"))
     mt10 = GROUPS["mt10"][0].env_id
     for group, label in (("mt10", "MT10"), ("mt10hold", f"MT10 (demos held {HOLD_STEPS} steps, relative positions)")):
-        for arm in ("bc", "bc_pertask"):
+        for arm in ("bc", "bc_pertask", "bc_taskinput"):
             name = ARM_LABELS[arm]
             lines.append(_verdict(_mean(group, mt10, arm), 0.80, f"{label} {name} >= 0.80"))
             lines.append(_verdict(_mean(group, mt10, arm, task="reach-v3"), 0.90, f"{label} {name} reach-v3 >= 0.90"))
