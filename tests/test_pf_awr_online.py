@@ -71,6 +71,20 @@ def test_dataset_grows_by_the_collected_step_level_episodes():
     assert model.num_timesteps == sum(len(o) - 1 for o, _, _ in buffer.trajectories()[-4:])
 
 
+def test_rollouts_in_worker_processes_enter_the_dataset_as_in_process():
+    rollouts = []
+    for n_workers in (1, 2):
+        model = online(clean_demos(3), episodes_per_iteration=4, group_size=2, n_workers=n_workers)
+        try:
+            rollouts.append(model.collect_rollouts()[0])
+        finally:
+            model.group_env.close()
+    for a, b in zip(*rollouts, strict=True):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+        assert (a.success, a.task, a.info["seed"]) == (b.success, b.task, b.info["seed"])
+
+
 def test_failed_rollouts_are_weighted_towards_the_task_prototype():
     model = online(clean_demos(6), imitate_failures=True, episodes_per_iteration=8, gradient_steps_per_iteration=20)
     model.learn(1, log_interval=0)

@@ -12,7 +12,7 @@ import pytest
 
 import pfrl_gym  # noqa: F401  (registers env ids)
 from pfrl_gym.algos import rollout_workers
-from pfrl_gym.algos.groups import GroupRolloutEnv, make_group_vec_env
+from pfrl_gym.algos.groups import make_group_vec_env
 from pfrl_gym.algos.rollout_workers import (
     RolloutWorkerError,
     WorkerGroupRolloutEnv,
@@ -114,18 +114,26 @@ def test_auto_workers_take_one_per_usable_cpu_and_at_most_one_per_env(monkeypatc
             resolve_n_workers(bad, 8)
 
 
-def test_auto_workers_with_a_base_wrapper_step_in_this_process(monkeypatch):
-    monkeypatch.setattr(rollout_workers, "usable_cpus", lambda: 2)
-    env = make_group_vec_env(POINT_REACH, 2, 2, base_wrapper=lambda env: env, n_workers="auto")
-    try:
-        assert type(env) is GroupRolloutEnv  # online PF-AWR's recorder lives in the member envs
-    finally:
-        env.close()
+def test_a_base_wrapper_in_the_workers_records_what_it_records_in_process():
+    from pfrl_gym.algos.pf_awr import StepRecorder
 
-
-def test_workers_cannot_carry_a_base_wrapper():
-    with pytest.raises(ValueError, match="n_workers=1 with a base_wrapper"):
-        make_group_vec_env(POINT_REACH, 2, 2, base_wrapper=lambda env: env, n_workers=2)
+    records = []
+    for n_workers in (1, 2):
+        env = make_group_vec_env(
+            POINT_REACH, 2, 2, chunk_size=2, seed=5, base_wrapper=StepRecorder, n_workers=n_workers
+        )
+        try:
+            assert isinstance(env, WorkerGroupRolloutEnv) == (n_workers > 1)
+            episodes, _ = env.collect_episodes(seeded_policy(0), 0)
+            records.append(env.call_member_wrappers(StepRecorder, "recorded"))
+        finally:
+            env.close()
+        for (observations, actions), episode in zip(records[-1], episodes, strict=True):
+            assert len(actions) == episode.env_steps and len(observations) == episode.env_steps + 1
+    for (obs_a, act_a), (obs_b, act_b) in zip(*records, strict=True):
+        assert np.array_equal(obs_a, obs_b) and np.array_equal(act_a, act_b)
+    with pytest.raises(ValueError, match="has no StepRecorder layer"):
+        make_group_vec_env(POINT_REACH, 1, 2).call_member_wrappers(StepRecorder, "recorded")
 
 
 def test_pf_grpo_with_workers_learns_the_same_iteration():

@@ -418,7 +418,7 @@ def test_workers_flag_sets_n_workers_of_the_group_algorithms_only():
     parser = cli.build_parser()
     args = parser.parse_args(["train", "--algo", "grpo", "--env", ENV, "--workers", "2", "-params", "n_epochs:2"])
     assert cli._train_options(args).hyperparams == {"n_epochs": 2, "n_workers": 2}
-    with pytest.raises(ZooError, match="--workers steps the group envs of pf_grpo and grpo; bc has none"):
+    with pytest.raises(ZooError, match="--workers steps the rollout envs of pf_grpo, grpo, pf_awr_online; bc has none"):
         cli._train_options(parser.parse_args(["train", "--algo", "bc", "--env", ENV, "--workers", "2"]))
     args = parser.parse_args(["train", "--algo", "pf_grpo", "--env", ENV, "--workers", "auto"])
     assert cli._train_options(args).hyperparams == {"n_workers": "auto"}

@@ -458,6 +458,15 @@ class GroupRolloutEnv:
         )
         return episodes, stats
 
+    def call_member_wrappers(self, wrapper_type: type[gym.Wrapper], method: str) -> list[Any]:
+        """``method()`` of the ``wrapper_type`` layer of every member env, in env order.
+
+        How the learner reads what a ``base_wrapper`` of :func:`make_group_vec_env` kept during an
+        episode (online PF-AWR's :class:`~pfrl_gym.algos.pf_awr.StepRecorder`), wherever the member
+        lives; with workers the results come back through the pipes, so they must pickle.
+        """
+        return [getattr(_wrapper_layer(env, wrapper_type), method)() for env in self.envs]
+
     def run_seeded_episodes(
         self, act: Callable[[ObservationBatch], np.ndarray], seeds: Sequence[int]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
@@ -599,10 +608,12 @@ def make_group_vec_env(
     :param success_key: info key of the env's success flag (see :class:`ActionChunkWrapper`);
         ``None`` reads ``is_success``, else Meta-World's ``success``.
     :param base_wrapper: applied to every ``gym.make`` result before the instruction and chunk
-        wrappers, so it sees single env steps on raw observations (e.g. online PF-AWR's step recorder).
+        wrappers, so it sees single env steps on raw observations (e.g. online PF-AWR's step recorder);
+        read it with :meth:`GroupRolloutEnv.call_member_wrappers`. With workers it must pickle (a
+        class defined at module level), as the envs are built in the worker processes.
     :param n_workers: processes the member envs step in (1: this process;
         :class:`~pfrl_gym.algos.rollout_workers.WorkerGroupRolloutEnv` otherwise), or ``"auto"``: one
-        per CPU this process may use, at most one per env, and 1 with a ``base_wrapper``
+        per CPU this process may use, at most one per env
         (:func:`~pfrl_gym.algos.rollout_workers.resolve_n_workers`). Same episodes either way.
     :param pin_workers: pin each worker to its own CPU where the process has exactly ``n_workers``
         (:func:`~pfrl_gym.algos.rollout_workers.worker_cpus`).
@@ -636,18 +647,19 @@ def make_group_vec_env(
     if n_workers == AUTO_WORKERS:
         from pfrl_gym.algos.rollout_workers import resolve_n_workers
 
-        n_workers = 1 if base_wrapper is not None else resolve_n_workers(n_workers, len(specs))
+        n_workers = resolve_n_workers(n_workers, len(specs))
     _check_positive_int(n_workers, "n_workers")
     if n_workers > 1:
-        if base_wrapper is not None:
-            raise ValueError(
-                "base_wrapper runs inside each env, and with n_workers > 1 the envs live in worker processes "
-                "whose wrappers the learner cannot read; use n_workers=1 with a base_wrapper (online PF-AWR)"
-            )
         from pfrl_gym.algos.rollout_workers import WorkerGroupRolloutEnv
 
         return WorkerGroupRolloutEnv(
-            specs, group_size, seed=seed, env_ids=group_env_ids, n_workers=n_workers, pin_workers=pin_workers
+            specs,
+            group_size,
+            seed=seed,
+            env_ids=group_env_ids,
+            n_workers=n_workers,
+            pin_workers=pin_workers,
+            base_wrapper=base_wrapper,
         )
     envs = [spec.build(base_wrapper) for spec in specs]
     return GroupRolloutEnv(envs, group_size, seed=seed, env_ids=group_env_ids)
@@ -677,6 +689,18 @@ def _seed_counters(env_ids: list[str]) -> tuple[np.ndarray, np.ndarray]:
     counts = np.array([env_ids.count(env_id) for env_id in env_ids], dtype=np.int64)
     ranks = np.array([env_ids[:k].count(env_id) for k, env_id in enumerate(env_ids)], dtype=np.int64)
     return counts, ranks
+
+
+def _wrapper_layer(env: gym.Env, wrapper_type: type[gym.Wrapper]) -> gym.Wrapper:
+    """The ``wrapper_type`` layer of ``env``'s wrapper stack."""
+    layer: gym.Env = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, wrapper_type):
+            return layer
+        layer = layer.env
+    raise ValueError(
+        f"{env} has no {wrapper_type.__name__} layer; build the group env with base_wrapper={wrapper_type.__name__}"
+    )
 
 
 def _env_id(env: gym.Env) -> str:

@@ -44,6 +44,7 @@ from pfrl_gym.algos.groups import (
     MemberSpec,
     _check_positive_int,
     _instruction,
+    _wrapper_layer,
     _write,
 )
 from pfrl_gym.wrappers.success import read_success
@@ -122,9 +123,12 @@ def _stack(observations: list[Any]) -> Any:
 
 
 def _worker_main(
-    connection: multiprocessing.connection.Connection, specs: Sequence[MemberSpec], cpu: int | None = None
+    connection: multiprocessing.connection.Connection,
+    specs: Sequence[MemberSpec],
+    cpu: int | None = None,
+    base_wrapper: type[gym.Wrapper] | None = None,
 ) -> None:
-    """A worker's loop: build its envs, then answer ``reset`` / ``step`` / ``close`` until told to stop."""
+    """A worker's loop: build its envs, then answer ``reset`` / ``step`` / ``call`` / ``close`` until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the learner's to handle
     if cpu is not None:
         try:
@@ -135,7 +139,7 @@ def _worker_main(
     try:
         import pfrl_gym  # noqa: F401  (registers the envs in this process)
 
-        envs = [spec.build() for spec in specs]
+        envs = [spec.build(base_wrapper) for spec in specs]
         connection.send(("ok", [_describe(env) for env in envs]))
         while True:
             try:
@@ -155,6 +159,9 @@ def _worker_main(
                 successes = [read_success(o[4]) for o in outcomes]
                 chunk_steps = [int(o[4].get("chunk_steps", 1)) for o in outcomes]
                 connection.send(("ok", (observations, rewards, ended, successes, chunk_steps)))
+            elif command == "call":  # a method of each env's wrapper layer (the base_wrapper's records)
+                wrapper_type, method = payload
+                connection.send(("ok", [getattr(_wrapper_layer(env, wrapper_type), method)() for env in envs]))
             elif command == "close":
                 connection.send(("ok", None))
                 return
@@ -215,6 +222,8 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
     :param n_workers: worker processes (at most one per env).
     :param start_method: multiprocessing start method (``None``: ``forkserver`` where available,
         else ``spawn``; both start clean processes, safe beside torch's threads).
+    :param base_wrapper: wraps every ``gym.make`` result in the workers, under the instruction and
+        chunk wrappers (:func:`~pfrl_gym.algos.groups.make_group_vec_env`); a class that pickles.
     :param pin_workers: pin worker ``k`` to the ``k``-th CPU this process may run on, where it may
         run on exactly ``n_workers`` CPUs (Linux; :func:`worker_cpus`). Workers sleep while the
         learner samples, and on wake-up the scheduler often put both on one CPU: on 2 cores, 2
@@ -231,6 +240,7 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
         n_workers: int = 2,
         start_method: str | None = None,
         pin_workers: bool = True,
+        base_wrapper: type[gym.Wrapper] | None = None,
     ):
         _check_positive_int(n_workers, "n_workers")
         if not specs:
@@ -248,7 +258,9 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
             for k, part in enumerate(self.slices):
                 parent, child = context.Pipe()
                 process = context.Process(
-                    target=_worker_main, args=(child, [specs[i] for i in part], self.cpus[k]), daemon=True
+                    target=_worker_main,
+                    args=(child, [specs[i] for i in part], self.cpus[k], base_wrapper),
+                    daemon=True,
                 )
                 process.start()
                 child.close()
@@ -291,6 +303,11 @@ class WorkerGroupRolloutEnv(GroupRolloutEnv):
             chunk_steps += steps_k
         infos = [{"is_success": s, "chunk_steps": c} for s, c in zip(successes, chunk_steps, strict=True)]
         return rewards, ended, successes, chunk_steps, infos
+
+    def call_member_wrappers(self, wrapper_type: type[gym.Wrapper], method: str) -> list[Any]:
+        for k in range(self.n_workers):
+            self._send(k, ("call", (wrapper_type, method)))
+        return [result for k in range(self.n_workers) for result in self._receive(k)]
 
     # --- transport and shutdown ---------------------------------------------------------------------
 

@@ -147,8 +147,8 @@ def _train_parser(subparsers: argparse._SubParsersAction) -> None:
         "--workers",
         type=_worker_count,
         default=None,
-        help="pf_grpo/grpo: processes the group envs step in (the n_workers key), N or 'auto' (one per "
-        "usable CPU: the Meta-World and ALOHA default; PointReach: 1); the same episodes for any N",
+        help="pf_grpo/grpo/pf_awr_online: processes the rollout envs step in (the n_workers key), N or 'auto' "
+        "(one per usable CPU: the pf_grpo/grpo default on Meta-World and ALOHA); the same episodes for any N",
     )
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: progress and logs")
     several = parser.add_argument_group("several seeds (docs/scaling.md)")
@@ -292,7 +292,7 @@ def _worker_count(text: str) -> int | str:
 
 
 #: algorithms whose group envs can step in worker processes (``--workers``)
-WORKER_ALGOS = ("pf_grpo", "grpo")
+WORKER_ALGOS = ("pf_grpo", "grpo", "pf_awr_online")
 _RESUME_KEEPS = ("resume", "n_timesteps", "log_folder", "algo", "env", "device", "num_threads", "handler", "command")
 
 
@@ -326,7 +326,7 @@ def _train_options(args: argparse.Namespace) -> TrainOptions:
     hyperparams = dict(args.hyperparams)
     if args.workers is not None:
         if args.algo not in WORKER_ALGOS:
-            raise ZooError(f"--workers steps the group envs of {' and '.join(WORKER_ALGOS)}; {args.algo} has none")
+            raise ZooError(f"--workers steps the rollout envs of {', '.join(WORKER_ALGOS)}; {args.algo} has none")
         hyperparams["n_workers"] = args.workers
     return TrainOptions(
         algo=args.algo,

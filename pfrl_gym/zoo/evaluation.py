@@ -275,7 +275,13 @@ class SuccessEvalCallback(BaseCallback):
         from pfrl_gym.algos.rollout_workers import WorkerGroupRolloutEnv
 
         group_env = getattr(self.model, "group_env", None)
-        return group_env if isinstance(group_env, WorkerGroupRolloutEnv) else None
+        if not isinstance(group_env, WorkerGroupRolloutEnv):
+            return None
+        same_spaces = (group_env.observation_space, group_env.action_space) == (
+            self.eval_env.observation_space,
+            self.eval_env.action_space,
+        )
+        return group_env if same_spaces else None  # e.g. rollouts without instructions: the eval env's own
 
     def evaluate_now(self) -> EvalResult:
         """Evaluate the current model now, log, save the history and maybe the best model."""

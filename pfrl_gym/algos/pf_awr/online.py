@@ -14,10 +14,10 @@ from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
 from stable_baselines3.common.utils import update_learning_rate
 
 from pfrl_gym.algos.common import as_policy_trajectory, load_trajectories, progress_diagnostics
-from pfrl_gym.algos.groups import GroupEpisode, GroupRolloutEnv, ObservationBatch, make_group_vec_env
+from pfrl_gym.algos.groups import AUTO_WORKERS, GroupEpisode, GroupRolloutEnv, ObservationBatch, make_group_vec_env
 from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.pf_awr.pf_awr import PFAWR
-from pfrl_gym.algos.pf_awr.recording import StepRecorder, find_step_recorder
+from pfrl_gym.algos.pf_awr.recording import StepRecorder, recorded_trajectory
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory
 
@@ -88,6 +88,8 @@ class PFAWROnline(PFAWR, IterationLearner):
     :param env_kwargs: ``gym.make`` arguments of every rollout env.
     :param instruction: the rollout envs' instructions, as in :func:`~pfrl_gym.algos.groups.make_group_vec_env`
         (``True``: each env's own; ``False``: plain state observations).
+    :param n_workers: processes the rollout envs step in (1: this one; ``"auto"``: one per usable CPU),
+        their ``StepRecorder`` records sent back once per iteration; the same episodes either way.
     :param intervention: optional :data:`Intervention` hook, called each iteration on the failed rollouts.
     :param beta: advantage temperature (1.5: the paper's conservative setting).
     :param imitate_failures: also imitate failed episodes (rollouts and demos), weighted by their
@@ -111,6 +113,7 @@ class PFAWROnline(PFAWR, IterationLearner):
         chunk_size: int = 1,
         env_kwargs: dict[str, Any] | None = None,
         instruction: bool | str | Sequence[str] = True,
+        n_workers: int | str = 1,
         intervention: Intervention | None = None,
         beta: float | None = 1.5,
         weight_max: float = 20.0,
@@ -175,6 +178,7 @@ class PFAWROnline(PFAWR, IterationLearner):
         self.rollout_chunk_size = int(chunk_size)
         self.env_kwargs = dict(env_kwargs or {})
         self.instruction = instruction
+        self.n_workers = n_workers if n_workers == AUTO_WORKERS else int(n_workers)
         self.intervention = intervention
         self.iteration = 0
         self.episode_sources: list[str] = []
@@ -196,8 +200,8 @@ class PFAWROnline(PFAWR, IterationLearner):
                 env_kwargs=self.env_kwargs,
                 instruction=self.instruction,
                 base_wrapper=StepRecorder,
+                n_workers=self.n_workers,
             )
-        self.recorders = [find_step_recorder(env) for env in self.group_env.envs]
         self.episodes_per_iteration, self.group_size = self.group_env.num_envs, self.group_env.group_size
         self.rollout_chunk_size = self.group_env.chunk_size
         return self.group_env
@@ -289,11 +293,10 @@ class PFAWROnline(PFAWR, IterationLearner):
         )
         return actions.cpu().numpy(), log_probs.cpu().numpy(), None
 
-    def _recorded(self, episode: GroupEpisode) -> Trajectory:
-        recorder = self.recorders[episode.env_index]
-        if recorder.num_steps != episode.env_steps:
+    def _recorded(self, episode: GroupEpisode, recorded: tuple[np.ndarray, np.ndarray]) -> Trajectory:
+        if len(recorded[1]) != episode.env_steps:
             raise RuntimeError(
-                f"env {episode.env_index} recorded {recorder.num_steps} env steps for an episode of "
+                f"env {episode.env_index} recorded {len(recorded[1])} env steps for an episode of "
                 f"{episode.env_steps}; the StepRecorder must sit under the chunk wrapper of every member env"
             )
         info = {
@@ -302,13 +305,15 @@ class PFAWROnline(PFAWR, IterationLearner):
             "env_id": self.group_env.env_ids[episode.group],
             "iteration": self.iteration,
         }
-        return recorder.trajectory(episode.success, episode.task, episode.instruction, info)
+        return recorded_trajectory(recorded, episode.success, episode.task, episode.instruction, info)
 
     def collect_rollouts(self) -> tuple[list[Trajectory], list[Trajectory], dict[str, float]]:
         """One iteration's rollouts and corrections, added to the dataset; returns them and ``rollout/*`` scalars."""
         self.policy.set_training_mode(False)
         episodes, stats = self.group_env.collect_episodes(self._act, self.iteration, terminal_features=False)
-        rollouts = [self._recorded(episode) for episode in episodes]
+        # every member's step records, one pipe round trip per worker when the envs live in workers
+        recorded = self.group_env.call_member_wrappers(StepRecorder, "recorded")
+        rollouts = [self._recorded(episode, recorded[episode.env_index]) for episode in episodes]
         self.add_episodes(rollouts, source="rollout")
         corrections: list[Trajectory] = []
         if self.intervention is not None:
@@ -369,7 +374,7 @@ class PFAWROnline(PFAWR, IterationLearner):
 
     # -------------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "group_env", "recorders", "intervention"]
+        return [*super()._excluded_save_params(), "group_env", "intervention"]
 
     @classmethod
     def load(cls, path, env=None, device="auto", **kwargs) -> PFAWROnline:  # type: ignore[override]

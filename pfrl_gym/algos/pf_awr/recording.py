@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from pfrl_gym.data.trajectory import TaskKey, Trajectory
 
-__all__ = ["StepRecorder", "find_step_recorder"]
+__all__ = ["StepRecorder", "recorded_trajectory"]
 
 
 class StepRecorder(gym.Wrapper):
@@ -55,30 +55,26 @@ class StepRecorder(gym.Wrapper):
         """Env steps recorded since the last reset."""
         return len(self._actions)
 
+    def recorded(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(observations (T + 1, D), actions (T, A))`` of the episode so far (what a worker sends back)."""
+        if not self._actions:
+            raise ValueError("StepRecorder holds no env step yet: run an episode (reset, then step) first")
+        return np.stack(self._observations), np.stack(self._actions)
+
     def trajectory(
         self, success: bool, task: TaskKey, instruction: str | None, info: dict[str, Any] | None = None
     ) -> Trajectory:
         """The recorded episode as a step-level trajectory with actions (the ``collect_demos`` layout)."""
-        if not self._actions:
-            raise ValueError("StepRecorder holds no env step yet: run an episode (reset, then step) first")
-        return Trajectory(
-            np.stack(self._observations),
-            success,
-            task,
-            actions=np.stack(self._actions),
-            instruction=instruction,
-            info=dict(info or {}),
-        )
+        return recorded_trajectory(self.recorded(), success, task, instruction, info)
 
 
-def find_step_recorder(env: gym.Env) -> StepRecorder:
-    """The :class:`StepRecorder` inside ``env``'s wrapper stack."""
-    layer: gym.Env = env
-    while isinstance(layer, gym.Wrapper):
-        if isinstance(layer, StepRecorder):
-            return layer
-        layer = layer.env
-    raise ValueError(
-        f"{env} records no env steps; build the group env with "
-        "make_group_vec_env(..., base_wrapper=StepRecorder) so rollouts can join the step-level dataset"
-    )
+def recorded_trajectory(
+    recorded: tuple[np.ndarray, np.ndarray],
+    success: bool,
+    task: TaskKey,
+    instruction: str | None,
+    info: dict[str, Any] | None = None,
+) -> Trajectory:
+    """:meth:`StepRecorder.recorded`'s arrays as a step-level trajectory with actions."""
+    observations, actions = recorded
+    return Trajectory(observations, success, task, actions=actions, instruction=instruction, info=dict(info or {}))
