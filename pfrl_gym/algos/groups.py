@@ -465,7 +465,7 @@ class GroupRolloutEnv:
         episode (online PF-AWR's :class:`~pfrl_gym.algos.pf_awr.StepRecorder`), wherever the member
         lives; with workers the results come back through the pipes, so they must pickle.
         """
-        return [getattr(_wrapper_layer(env, wrapper_type), method)() for env in self.envs]
+        return _call_wrappers(self.envs, wrapper_type, method)
 
     def run_seeded_episodes(
         self, act: Callable[[ObservationBatch], np.ndarray], seeds: Sequence[int]
@@ -689,6 +689,16 @@ def _seed_counters(env_ids: list[str]) -> tuple[np.ndarray, np.ndarray]:
     counts = np.array([env_ids.count(env_id) for env_id in env_ids], dtype=np.int64)
     ranks = np.array([env_ids[:k].count(env_id) for k, env_id in enumerate(env_ids)], dtype=np.int64)
     return counts, ranks
+
+
+def _n_workers_setting(n_workers: int | str) -> int | str:
+    """An algorithm's ``n_workers`` as it keeps it: ``"auto"`` as is (resolved when its envs are made), else an int."""
+    return n_workers if n_workers == AUTO_WORKERS else int(n_workers)
+
+
+def _call_wrappers(envs: Sequence[gym.Env], wrapper_type: type[gym.Wrapper], method: str) -> list[Any]:
+    """``method()`` of the ``wrapper_type`` layer of each env (in this process, or in a rollout worker)."""
+    return [getattr(_wrapper_layer(env, wrapper_type), method)() for env in envs]
 
 
 def _wrapper_layer(env: gym.Env, wrapper_type: type[gym.Wrapper]) -> gym.Wrapper:

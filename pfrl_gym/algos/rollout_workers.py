@@ -42,9 +42,9 @@ from pfrl_gym.algos.groups import (
     AUTO_WORKERS,
     GroupRolloutEnv,
     MemberSpec,
+    _call_wrappers,
     _check_positive_int,
     _instruction,
-    _wrapper_layer,
     _write,
 )
 from pfrl_gym.wrappers.success import read_success
@@ -161,7 +161,7 @@ def _worker_main(
                 connection.send(("ok", (observations, rewards, ended, successes, chunk_steps)))
             elif command == "call":  # a method of each env's wrapper layer (the base_wrapper's records)
                 wrapper_type, method = payload
-                connection.send(("ok", [getattr(_wrapper_layer(env, wrapper_type), method)() for env in envs]))
+                connection.send(("ok", _call_wrappers(envs, wrapper_type, method)))
             elif command == "close":
                 connection.send(("ok", None))
                 return

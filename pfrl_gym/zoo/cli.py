@@ -389,12 +389,17 @@ def _train_seeds(args: argparse.Namespace, options: TrainOptions) -> int:
     """
     from concurrent.futures import as_completed
 
-    from pfrl_gym.algos.groups import AUTO_WORKERS
     from pfrl_gym.zoo.algos import get_algo
     from pfrl_gym.zoo.config import resolve_config
     from pfrl_gym.zoo.envs import check_env_id
     from pfrl_gym.zoo.errors import ZooError
-    from pfrl_gym.zoo.executors import RunResources, failure_message, make_executor, workers_per_run
+    from pfrl_gym.zoo.executors import (
+        RunResources,
+        failure_message,
+        make_executor,
+        with_worker_share,
+        workers_per_run,
+    )
 
     if args.seed != -1:
         raise ZooError(f"--seed {args.seed} and --seeds both choose seeds; keep one")
@@ -406,9 +411,9 @@ def _train_seeds(args: argparse.Namespace, options: TrainOptions) -> int:
     config = resolve_config(
         spec, options.env_id, options.conf_file, options.hyperparams, options.env_kwargs, options.n_timesteps
     )
-    if config.hyperparams.get("n_workers") == AUTO_WORKERS:  # seeds side by side share the CPUs
-        hyperparams = {**options.hyperparams, "n_workers": workers_per_run(args.jobs, args.ray)}
-        options = replace(options, hyperparams=hyperparams)
+    # seeds side by side share the CPUs an n_workers: auto run would take alone
+    share = workers_per_run(args.jobs, args.ray)
+    options = replace(options, hyperparams=with_worker_share(options.hyperparams, config.hyperparams, share))
     resources = RunResources(
         cpus=float(max(args.num_threads, 1)), gpus=1.0 if options.device.startswith("cuda") else 0.0
     )

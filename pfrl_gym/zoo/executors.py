@@ -32,7 +32,7 @@ import os
 import queue
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
@@ -263,6 +263,16 @@ def workers_per_run(jobs: int, ray: bool = False) -> int:
     from pfrl_gym.algos.rollout_workers import usable_cpus
 
     return max(1, usable_cpus() // max(1, int(jobs)))
+
+
+def with_worker_share(hyperparams: dict[str, Any], resolved: Mapping[str, Any], workers: int) -> dict[str, Any]:
+    """``hyperparams`` with ``n_workers: workers`` where the run's resolved config says ``n_workers: auto``
+    (a run beside others takes its share of the CPUs, :func:`workers_per_run`)."""
+    from pfrl_gym.algos.groups import AUTO_WORKERS
+
+    if resolved.get("n_workers") != AUTO_WORKERS:
+        return hyperparams
+    return {**hyperparams, "n_workers": int(workers)}
 
 
 def make_executor(jobs: int = 1, ray: bool = False, ray_address: str | None = None) -> RunExecutor:

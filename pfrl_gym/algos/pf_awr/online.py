@@ -14,7 +14,13 @@ from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
 from stable_baselines3.common.utils import update_learning_rate
 
 from pfrl_gym.algos.common import as_policy_trajectory, load_trajectories, progress_diagnostics
-from pfrl_gym.algos.groups import AUTO_WORKERS, GroupEpisode, GroupRolloutEnv, ObservationBatch, make_group_vec_env
+from pfrl_gym.algos.groups import (
+    GroupEpisode,
+    GroupRolloutEnv,
+    ObservationBatch,
+    _n_workers_setting,
+    make_group_vec_env,
+)
 from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.pf_awr.pf_awr import PFAWR
 from pfrl_gym.algos.pf_awr.recording import StepRecorder, recorded_trajectory
@@ -178,7 +184,7 @@ class PFAWROnline(PFAWR, IterationLearner):
         self.rollout_chunk_size = int(chunk_size)
         self.env_kwargs = dict(env_kwargs or {})
         self.instruction = instruction
-        self.n_workers = n_workers if n_workers == AUTO_WORKERS else int(n_workers)
+        self.n_workers = _n_workers_setting(n_workers)
         self.intervention = intervention
         self.iteration = 0
         self.episode_sources: list[str] = []

@@ -22,7 +22,13 @@ from pfrl_gym.algos.common import (
     make_field,
     progress_diagnostics,
 )
-from pfrl_gym.algos.groups import AUTO_WORKERS, GroupEpisode, GroupRolloutEnv, RolloutStats, make_group_vec_env
+from pfrl_gym.algos.groups import (
+    GroupEpisode,
+    GroupRolloutEnv,
+    RolloutStats,
+    _n_workers_setting,
+    make_group_vec_env,
+)
 from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
@@ -488,7 +494,7 @@ class PFGRPO(IterationLearner):
         self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
         self.n_groups, self.group_size, self.chunk_size = n_groups, group_size, chunk_size
         self.env_kwargs = dict(env_kwargs or {})
-        self.n_workers = n_workers if n_workers == AUTO_WORKERS else int(n_workers)
+        self.n_workers = _n_workers_setting(n_workers)
         self.lambda_prog, self.use_grpo_advantage = float(lambda_prog), use_grpo_advantage
         self.n_epochs, self.batch_size = n_epochs, batch_size
         self.clip_range_low, self.clip_range_high = clip_range_low, clip_range_high

@@ -184,14 +184,12 @@ def _with_workers(suite: Suite, key: RunKey, workers: int) -> dict[str, Any]:
     algo = ARMS[key.arm].algo
     if algo is None:
         return hyperparams
-    from pfrl_gym.algos.groups import AUTO_WORKERS
     from pfrl_gym.zoo.algos import get_algo
     from pfrl_gym.zoo.config import resolve_config
+    from pfrl_gym.zoo.executors import with_worker_share
 
     config = resolve_config(get_algo(algo), key.task, overrides=hyperparams)
-    if config.hyperparams.get("n_workers") == AUTO_WORKERS:
-        hyperparams["n_workers"] = workers
-    return hyperparams
+    return with_worker_share(hyperparams, config.hyperparams, workers)
 
 
 def _parent_record(out_dir: Path, key: RunKey) -> RunRecord | None:
