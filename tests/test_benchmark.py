@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -123,6 +124,76 @@ def test_a_record_made_before_a_config_field_existed_still_counts(tmp_path):
         (folder / "result.json").write_text(json.dumps({"fingerprint": fingerprint, "success": 0.5}))
         kept = finished_records(suite, tmp_path)
         assert (RunKey(task, arm, 0) in kept) == (fingerprint != "other")
+
+
+def test_run_fingerprints_ignore_how_a_suite_spells_a_zoo_default():
+    task = "pfrl_gym/PointReach-v0"
+    plain = Suite(name="a", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0,))
+    lr = plain.zoo_config("bc_grpo", task)["hyperparams"]["learning_rate"]
+    restated = replace(plain, name="b", hyperparams={"bc_grpo": {"learning_rate": lr}})
+    changed = replace(plain, name="c", hyperparams={"bc_grpo": {"learning_rate": lr / 2}})
+    assert restated.fingerprint("bc_grpo", task) != plain.fingerprint("bc_grpo", task)  # as written
+    assert restated.run_fingerprint("bc_grpo", task) == plain.run_fingerprint("bc_grpo", task)
+    assert changed.run_fingerprint("bc_grpo", task) != plain.run_fingerprint("bc_grpo", task)
+    bc_changed = replace(plain, hyperparams={"bc": {"learning_rate": 1e-3}})
+    assert bc_changed.run_fingerprint("bc_grpo", task) != plain.run_fingerprint("bc_grpo", task)  # its parent
+
+
+def _write_result(out, suite, key, **fields):
+    folder = run_dir(out, key)
+    folder.mkdir(parents=True, exist_ok=True)
+    record = {"fingerprint": suite.fingerprint(key.arm, key.task), "success": 0.5, **fields}
+    (folder / "result.json").write_text(json.dumps(record))
+
+
+def test_adopt_runs_takes_the_same_runs_with_their_parents_and_nothing_else(tmp_path):
+    from pfrl_gym.zoo.benchmark.runner import adopt_runs, finished_records
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="dest", tasks=(task,), arms=("bc", "bc_grpo", "bc_pf_grpo"), seeds=(0, 1))
+    lr = suite.zoo_config("bc_grpo", task)["hyperparams"]["learning_rate"]
+    source = replace(
+        suite, name="src", hyperparams={"bc_grpo": {"learning_rate": lr}, "bc_pf_grpo": {"lambda_prog": 0.5}}
+    )
+    src, dest = tmp_path / "src", tmp_path / "dest"
+    for seed in (0, 1):
+        for arm in source.arms:
+            _write_result(src, source, RunKey(task, arm, seed), run_path=f"/runs/{arm}{seed}")
+    (run_dir(src, RunKey(task, "bc_grpo", 1)) / "result.json").write_text(json.dumps({"fingerprint": "stale"}))
+    _write_result(dest, suite, RunKey(task, "bc", 1), run_path="/elsewhere/bc1", success=0.9)
+    outcome = adopt_runs(suite, dest, source, src)
+    assert set(outcome.adopted) == {RunKey(task, "bc", 0), RunKey(task, "bc_grpo", 0)}
+    assert "run fingerprint differs" in outcome.skipped[RunKey(task, "bc_pf_grpo", 0)]  # lambda_prog changed
+    assert "already has" in outcome.skipped[RunKey(task, "bc", 1)]
+    assert RunKey(task, "bc_grpo", 1) not in outcome.adopted  # stale in its own suite
+    records = finished_records(suite, dest)
+    copied = records[RunKey(task, "bc_grpo", 0)]
+    assert copied["fingerprint"] == suite.fingerprint("bc_grpo", task)
+    assert copied["adopted_from"]["suite"] == "src" and copied["run_path"] == "/runs/bc_grpo0"
+    assert records[RunKey(task, "bc", 1)]["success"] == 0.9  # kept without replace
+
+    _write_result(src, source, RunKey(task, "bc_grpo", 1), run_path="/runs/bc_grpo1")
+    _write_result(dest, suite, RunKey(task, "bc_grpo", 1), run_path="/elsewhere/grpo1")
+    replaced = adopt_runs(suite, dest, source, src, replace=True)
+    assert RunKey(task, "bc", 1) in replaced.adopted and RunKey(task, "bc_grpo", 1) in replaced.adopted
+    assert finished_records(suite, dest)[RunKey(task, "bc", 1)]["run_path"] == "/runs/bc1"
+    with pytest.raises(ValueError, match="is the destination"):
+        adopt_runs(suite, src, source, src)
+
+
+def test_adopting_a_parent_alone_flags_the_children_it_orphans(tmp_path):
+    from pfrl_gym.zoo.benchmark.runner import adopt_runs
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="dest", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0,))
+    source = replace(suite, name="src", hyperparams={"bc_grpo": {"learning_rate": 1.0}})
+    src, dest = tmp_path / "src", tmp_path / "dest"
+    for arm in suite.arms:
+        _write_result(src, source, RunKey(task, arm, 0), run_path=f"/runs/{arm}")
+        _write_result(dest, suite, RunKey(task, arm, 0), run_path=f"/old/{arm}")
+    outcome = adopt_runs(suite, dest, source, src, replace=True)
+    assert outcome.adopted == [RunKey(task, "bc", 0)]
+    assert outcome.orphaned == [RunKey(task, "bc_grpo", 0)]
 
 
 def test_verdicts_need_a_margin_beyond_the_seed_spread():

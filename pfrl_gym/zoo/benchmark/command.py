@@ -7,6 +7,7 @@
     pfrl-zoo benchmark --suite my_tasks.yml --budget 20000 --out results/mine
     pfrl-zoo benchmark --suite mw-dev --arms bc pf_awr --report benchmarks/offline.md   # a view, runs reused
     pfrl-zoo benchmark --suite mw-dev --ray --ray-address auto
+    pfrl-zoo benchmark --suite mw-ft --arms bc bc_grpo --adopt-from my_pilot.yml benchmarks/my-pilot
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ import argparse
 import shlex
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pfrl_gym.zoo.benchmark.suite import Suite
 
 __all__ = ["add_benchmark_parser"]
 
@@ -47,6 +52,17 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--num-threads", type=int, default=1, help="torch threads per run")
     parser.add_argument("--ray", action="store_true", help="dispatch runs as Ray tasks (pip install 'pfrl-gym[ray]')")
     parser.add_argument("--ray-address", default=None, help="Ray cluster address (e.g. auto); needs --ray")
+    parser.add_argument(
+        "--adopt-from",
+        nargs=2,
+        metavar=("SUITE", "DIR"),
+        default=None,
+        help="run nothing: copy the finished runs of SUITE in DIR that are the same runs as this suite's "
+        "(equal run fingerprints, parents included), then write the report",
+    )
+    parser.add_argument(
+        "--replace", action="store_true", help="with --adopt-from: also replace records this suite already has"
+    )
     parser.add_argument("--list", action="store_true", help="list the suites of zoo_configs/benchmarks.yml and exit")
     parser.set_defaults(handler=_benchmark)
 
@@ -72,7 +88,11 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         suite = replace(suite, ablations=True)
     out = Path(args.out) if args.out else Path("benchmarks") / suite.name
     command = "pfrl-zoo " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    if args.report_only:
+    if args.replace and args.adopt_from is None:
+        parser.error("--replace only applies to --adopt-from")
+    if args.adopt_from is not None:
+        _adopt(suite, out, load_suite(args.adopt_from[0]), Path(args.adopt_from[1]), args.replace)
+    if args.report_only or args.adopt_from is not None:
         from pfrl_gym.zoo.benchmark.runner import report_finished
 
         print(f"report: {report_finished(suite, out, command, report=args.report)}")
@@ -91,3 +111,19 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     finally:
         executor.shutdown()
     return 0 if outcome.ok else 1
+
+
+def _adopt(suite: Suite, out: Path, source: Suite, source_dir: Path, replace: bool) -> None:
+    """``--adopt-from``: copy the source's matching runs into ``out`` and say what was and was not taken."""
+    from pfrl_gym.zoo.benchmark.runner import adopt_runs
+
+    if not source_dir.is_dir():
+        raise SystemExit(f"--adopt-from: {source_dir} is not a folder of benchmark runs")
+    outcome = adopt_runs(suite, out, source, source_dir, replace=replace)
+    for key in outcome.adopted:
+        print(f"adopted {key} from {source_dir}")
+    for key, reason in outcome.skipped.items():
+        print(f"not adopted {key}: {reason}")
+    for key in outcome.orphaned:
+        print(f"warning: {key} started from a parent record that was just replaced; rerun or adopt it too")
+    print(f"{len(outcome.adopted)} runs adopted from {source.name} ({source_dir})")

@@ -17,11 +17,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pfrl_gym.zoo.benchmark.report import write_report
-from pfrl_gym.zoo.benchmark.runs import RunKey, RunRecord, demos_dir, execute_run, read_record, run_dir
+from pfrl_gym.zoo.benchmark.runs import (
+    RunKey,
+    RunRecord,
+    demos_dir,
+    execute_run,
+    read_record,
+    run_dir,
+    write_record,
+)
 from pfrl_gym.zoo.benchmark.suite import Suite
 from pfrl_gym.zoo.executors import RunExecutor, RunResources, failure_message
 
-__all__ = ["SuiteOutcome", "collect_suite_demos", "report_finished", "run_suite"]
+__all__ = ["AdoptOutcome", "SuiteOutcome", "adopt_runs", "collect_suite_demos", "report_finished", "run_suite"]
 
 
 @dataclass
@@ -90,6 +98,73 @@ def report_finished(suite: Suite, out_dir: str | Path, command: str, report: str
     records = finished_records(suite, out)
     missing = {key: "not run yet" for key in suite_keys(suite) if key not in records}
     return write_report(suite, out, records, {}, missing, command, time.time(), report)
+
+
+@dataclass
+class AdoptOutcome:
+    """What :func:`adopt_runs` took over (``adopted``) and why it left the other source records."""
+
+    adopted: list[RunKey] = field(default_factory=list)
+    skipped: dict[RunKey, str] = field(default_factory=dict)
+    orphaned: list[RunKey] = field(default_factory=list)
+    """Finished children in the destination whose parent record was replaced and which were not."""
+
+
+def adopt_runs(
+    suite: Suite, out_dir: str | Path, source: Suite, source_dir: str | Path, replace: bool = False
+) -> AdoptOutcome:
+    """Copy into ``out_dir`` the finished runs of ``source`` that are runs of ``suite`` as well.
+
+    A record of ``source`` is adopted for a (task, arm, seed) of ``suite`` when it counts in its own
+    suite (one of ``source``'s accepted fingerprints) and the two suites' run fingerprints of the arm
+    are equal (:meth:`~pfrl_gym.zoo.benchmark.suite.Suite.run_fingerprint`: the same resolved config,
+    demonstrations, budgets and parents). A child is adopted only together with its parent, or onto a
+    parent record in ``out_dir`` that is the very run it started from, so every adopted child keeps
+    its own start. The copy carries ``suite``'s fingerprint and an ``adopted_from`` entry (source
+    suite, folder and fingerprint); its ``run_path`` still points at the source's model.
+
+    :param replace: also replace a finished record of ``out_dir`` (e.g. one made on another machine,
+        whose parent differs from the source's); without it such keys are left as they are.
+    """
+    out, source_out = Path(out_dir).resolve(), Path(source_dir).resolve()
+    if out == source_out:
+        raise ValueError(f"adopt_runs: the source folder is the destination ({out})")
+    outcome = AdoptOutcome()
+    existing = finished_records(suite, out)
+    source_records = finished_records(source, source_out)
+    for key in suite_keys(suite):  # parents before children
+        record = source_records.get(key)
+        if record is None:
+            continue
+        if key.arm not in source.arms or source.run_fingerprint(key.arm, key.task) != suite.run_fingerprint(
+            key.arm, key.task
+        ):
+            outcome.skipped[key] = f"{source.name}'s {key.arm} is another run (its run fingerprint differs)"
+            continue
+        if key in existing and existing[key].get("run_path") == record.get("run_path"):
+            outcome.skipped[key] = "the same run is already there"
+            continue
+        if key in existing and not replace:
+            outcome.skipped[key] = f"{out} already has a finished record (replace=True to take the source's)"
+            continue
+        parent = key.parent
+        if parent is not None and parent not in outcome.adopted:
+            here = existing.get(parent)
+            if here is None or here.get("run_path") != source_records.get(parent, {}).get("run_path"):
+                outcome.skipped[key] = f"its parent {parent.arm} in {out} is not the run it started from"
+                continue
+        adopted = dict(record)
+        adopted["fingerprint"] = suite.fingerprint(key.arm, key.task)
+        adopted["suite"] = suite.name
+        adopted["adopted_from"] = {"suite": source.name, "dir": str(source_out), "fingerprint": record["fingerprint"]}
+        folder = run_dir(out, key)
+        folder.mkdir(parents=True, exist_ok=True)
+        write_record(folder, adopted)
+        existing[key] = adopted
+        outcome.adopted.append(key)
+    replaced = set(outcome.adopted)
+    outcome.orphaned = [key for key in existing if key.parent in replaced and key not in replaced]
+    return outcome
 
 
 def run_suite(

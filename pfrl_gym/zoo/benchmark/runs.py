@@ -33,7 +33,16 @@ from pfrl_gym.zoo.errors import ZooError
 from pfrl_gym.zoo.evaluation import EVALUATE_AT_END_ONLY, read_success_curve
 from pfrl_gym.zoo.provenance import git_commit
 
-__all__ = ["RunKey", "RunRecord", "demos_dir", "execute_run", "read_diagnostics", "read_record", "run_dir"]
+__all__ = [
+    "RunKey",
+    "RunRecord",
+    "demos_dir",
+    "execute_run",
+    "read_diagnostics",
+    "read_record",
+    "run_dir",
+    "write_record",
+]
 
 RESULT_FILE = "result.json"
 ERROR_FILE = "error.txt"
@@ -111,7 +120,8 @@ def read_record(out_dir: Path, key: RunKey, fingerprints: Collection[str] | None
     return record
 
 
-def _write_record(folder: Path, record: RunRecord) -> None:
+def write_record(folder: Path, record: RunRecord) -> None:
+    """Write ``folder/result.json`` atomically (a reader never sees half a record)."""
     temporary = folder / (RESULT_FILE + ".tmp")
     temporary.write_text(json.dumps(record, indent=1, default=float))
     os.replace(temporary, folder / RESULT_FILE)
@@ -246,5 +256,5 @@ def execute_run(
         "wall_seconds": time.time() - started,
         **body,
     }
-    _write_record(folder, record)
+    write_record(folder, record)
     return record

@@ -218,6 +218,22 @@ class Suite:
         ``legacy``: the hash as it was before the zoo config fields of :data:`FIELDS_ADDED_LATER`
         existed (those fields at their default left out, here and in the parent's hash).
         """
+        return self._hash(arm, task, legacy=legacy, as_written=True)
+
+    def run_fingerprint(self, arm: str, task: str) -> str:
+        """Hash of what the (task, arm) run does, whatever way its suite spells it.
+
+        :meth:`fingerprint` also hashes the suite's ``hyperparams`` as written, although for an arm
+        that trains an algorithm they are already resolved into its zoo config: a suite that restates
+        a zoo default gets another fingerprint for the same run. Here they count only through the
+        resolved config (and as written for the arms without an algorithm, whose hyperparameters
+        reach no zoo config), here and in the parents. Two suites with equal run fingerprints for an
+        arm train it identically from identical demonstrations (:func:`~pfrl_gym.zoo.benchmark.runner.adopt_runs`).
+        """
+        return self._hash(arm, task, legacy=False, as_written=False)
+
+    def _hash(self, arm: str, task: str, legacy: bool, as_written: bool) -> str:
+        parent = ARMS[arm].parent
         relevant = {
             "task": task,
             "arm": arm,
@@ -225,11 +241,11 @@ class Suite:
             "steps": self.offline_steps if ARMS[arm].stage == "offline" else self.online_steps,
             "offline_steps": self.offline_steps,
             "eval": [self.eval_episodes, self.curve_points],
-            "hyperparams": self.arm_hyperparams(arm),
+            "hyperparams": self.arm_hyperparams(arm) if as_written or ARMS[arm].algo is None else None,
             "zoo_config": self.zoo_config(arm, task, legacy),
             "env_kwargs": dict(self.env_kwargs),
             "ablations": self.ablations if arm == "progress_heads" else None,
-            "parent": self.fingerprint(ARMS[arm].parent, task, legacy) if ARMS[arm].parent else None,
+            "parent": self._hash(parent, task, legacy, as_written) if parent else None,
         }
         return hashlib.sha256(json.dumps(relevant, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
