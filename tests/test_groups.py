@@ -219,6 +219,48 @@ def test_collect_episodes_without_terminal_features_or_features():
     assert trajectory.task == "countdown" and trajectory.num_steps == 2 and trajectory.info["source"] == "rollout"
 
 
+class StopAt:
+    """An EpisodeStopper ending env ``j`` at its decision step ``at[j]`` (and recording what it saw)."""
+
+    def __init__(self, at: dict[int, int]):
+        self.at, self.calls, self.tasks = at, {}, None
+
+    def begin(self, tasks):
+        self.tasks, self.calls = list(tasks), {}
+
+    def __call__(self, index, features, observations):
+        assert features.shape[0] == observations.shape[0] == len(index)
+        stop = []
+        for j in index.tolist():
+            t = self.calls[j] = self.calls.get(j, -1) + 1
+            stop.append(self.at.get(j) == t)
+        return np.array(stop)
+
+
+def test_a_stopper_ends_episodes_before_they_act_and_they_keep_no_success():
+    venv = make_group_vec_env(COUNTDOWN, n_groups=2, group_size=2, seed=1)  # 3 and 4 env steps
+    stopper = StopAt({0: 1, 3: 0})
+    episodes, stats = venv.collect_episodes(random_policy(venv.action_dim), 0, stopper=stopper)
+    assert stopper.tasks == ["countdown"] * 4
+    assert [e.num_steps for e in episodes] == [1, 3, 4, 0]
+    assert [e.env_steps for e in episodes] == [1, 3, 4, 0]
+    assert [venv.envs[j].unwrapped.step_calls for j in range(4)] == [1, 3, 4, 0]  # never stepped after it
+    assert episodes[0].observations.shape == (2, venv.flat_dim) and episodes[3].observations.shape == (1, venv.flat_dim)
+    np.testing.assert_array_equal(episodes[0].observations[-1, -2], 2)  # terminal: where it was stopped
+    assert episodes[0].features.shape == (2, 3)
+    np.testing.assert_array_equal(stats.stopped, [[True, False], [False, True]])
+    assert stats.as_dict()["rollout/stopped_early"] == 0.5
+    assert stats.total_env_steps == 8
+    _, plain = venv.collect_episodes(random_policy(venv.action_dim), 0)
+    assert plain.stopped is None and "rollout/stopped_early" not in plain.as_dict()
+
+
+def test_a_stopper_that_ends_every_episode_ends_the_iteration():
+    venv = make_group_vec_env(COUNTDOWN, n_groups=1, group_size=2)
+    episodes, stats = venv.collect_episodes(random_policy(venv.action_dim), 0, stopper=StopAt({0: 0, 1: 0}))
+    assert [e.num_steps for e in episodes] == [0, 0] and stats.stopped.all() and stats.total_env_steps == 0
+
+
 def test_policy_output_is_checked():
     venv = make_group_vec_env(COUNTDOWN, n_groups=1, group_size=2)
     with pytest.raises(ValueError, match="one action chunk per observation"):

@@ -535,3 +535,59 @@ def test_dense_progress_source_replaces_the_field_term(weak_bc):
     assert np.concatenate(oracle).std() == pytest.approx(1.0, abs=1e-3)
     with pytest.raises(ValueError, match="progress_source"):
         quick_model(weak_bc, progress_source="reward")
+
+
+class _ScriptedField:
+    """prototype_values from a script: row j of the iteration gets values[j][t] at its t-th call."""
+
+    def __init__(self, values):
+        self.values, self.calls = values, {}
+
+    def prototype_values(self, rows, tasks, encoder=None):
+        out = []
+        for j in self.index.tolist():
+            t = self.calls[j] = self.calls.get(j, -1) + 1
+            out.append(self.values[j][t])
+        return np.array(out, dtype=np.float32)
+
+
+def test_stall_stopper_ends_a_rollout_after_patience_steps_without_a_new_best():
+    from pfrl_gym.algos.pf_grpo.stall import ProgressStallStopper
+
+    nan = float("nan")
+    field = _ScriptedField([[0.0, 1.0, 1.0, 0.5, 2.0, 2.0, 2.0], [nan] * 7, [3.0, 2.0, 1.0]])
+    stopper = ProgressStallStopper(field, patience=2)
+    stopper.begin(["a", "a", "b"])
+    rows = np.zeros((3, 4), dtype=np.float32)
+    seen = []
+    index = np.arange(3)
+    for _ in range(7):
+        field.index = index
+        stop = stopper(index, rows[index], rows[index])
+        seen.append(dict(zip(index.tolist(), stop.tolist(), strict=True)))
+        index = index[~stop]
+    # row 0: best 1.0 at t=1, no new best at t=2, 3 -> stop at t=3 (equal is not a new best)
+    assert [s.get(0) for s in seen] == [False, False, False, True, None, None, None]
+    assert all(s.get(1) is False for s in seen)  # no prototype: never stopped
+    assert [s.get(2) for s in seen[:3]] == [False, False, True]
+    for bad in (0, -3, 1.5, True):
+        with pytest.raises(ValueError, match="stall patience"):
+            ProgressStallStopper(field, patience=bad)
+    with pytest.raises(ValueError, match="returned none"):
+        stopper(np.arange(1), None, rows[:1])
+
+
+def test_stall_patience_ends_rollouts_and_saves_env_steps(weak_bc):
+    with pytest.raises(ValueError, match="stall patience"):
+        quick_model(weak_bc, stall_patience=0)
+    plain = quick_model(weak_bc, lambda_prog=0.0)
+    model = quick_model(weak_bc, lambda_prog=0.0, stall_patience=1)
+    assert model.trains_field and not plain.trains_field  # the stopper reads the field, so it trains
+    for m in (plain, model):
+        m.warm_up_field(50, 64, m._encoder())
+    _, plain_stats, _, _ = plain.collect_and_score()
+    episodes, stats, advantages, metrics = model.collect_and_score()
+    assert stats.stopped.any() and plain_stats.stopped is None
+    assert stats.total_env_steps < plain_stats.total_env_steps
+    assert not stats.successes[stats.stopped].any()  # a stopped rollout had not succeeded
+    assert [len(a) for a in advantages] == [e.num_steps for e in episodes]

@@ -100,6 +100,17 @@ def test_failure_of_unseen_task_has_zero_advantage(trained_field):
     assert np.all(adv == 0.0)
 
 
+def test_prototype_values_score_every_row_toward_its_tasks_prototype(trained_field, point_reach_demos):
+    failure = next(tr for tr in point_reach_demos if not tr.success)
+    expected = trained_field.trajectory_values([failure])[0]  # a failure: toward the task prototype
+    values = trained_field.prototype_values(failure.observations, ["point-reach"] * len(failure.observations))
+    np.testing.assert_allclose(values, expected, atol=1e-6)
+    mixed = trained_field.prototype_values(failure.observations[:2], ["point-reach", "never-seen"])
+    assert np.isfinite(mixed[0]) and np.isnan(mixed[1])
+    untrained = ProgressField(feature_dim=4, **SMALL)
+    assert np.isnan(untrained.prototype_values(failure.observations[:1], ["point-reach"])).all()
+
+
 def test_prototypes_move_only_with_successful_terminals(point_reach_demos):
     field = ProgressField(feature_dim=4, **SMALL)
     for trajectory in point_reach_demos:

@@ -38,11 +38,23 @@ def seeded_policy(seed: int):
     return policy_fn
 
 
-def rollouts(n_workers: int, iterations: int = 2):
+class _StopEarly:
+    """Ends member ``j`` at decision step ``1 + j % 3`` (an EpisodeStopper)."""
+
+    def begin(self, tasks):
+        self.steps = np.zeros(len(tasks), dtype=int)
+
+    def __call__(self, index, features, observations):
+        stop = self.steps[index] >= 1 + index % 3
+        self.steps[index] += 1
+        return stop
+
+
+def rollouts(n_workers: int, iterations: int = 2, stopper=None):
     env = make_group_vec_env(POINT_REACH, n_groups=3, group_size=3, chunk_size=2, seed=5, n_workers=n_workers)
     try:
         policy_fn = seeded_policy(0)
-        return [env.collect_episodes(policy_fn, i) for i in range(iterations)]
+        return [env.collect_episodes(policy_fn, i, stopper=stopper) for i in range(iterations)]
     finally:
         env.close()
 
@@ -69,10 +81,12 @@ def test_workers_are_pinned_one_per_cpu_when_the_run_has_as_many_cpus():
         env.close()
 
 
-@pytest.mark.parametrize("n_workers", [2, 4])
-def test_workers_give_bit_identical_episodes(n_workers):
-    local, remote = rollouts(1), rollouts(n_workers)
+@pytest.mark.parametrize("n_workers, stopper", [(2, None), (4, None), (2, _StopEarly())])
+def test_workers_give_bit_identical_episodes(n_workers, stopper):
+    local, remote = rollouts(1, stopper=stopper), rollouts(n_workers, stopper=stopper)
     for (episodes_a, stats_a), (episodes_b, stats_b) in zip(local, remote, strict=True):
+        if stopper is not None:
+            assert stats_a.stopped.any() and np.array_equal(stats_a.stopped, stats_b.stopped)
         assert np.array_equal(stats_a.successes, stats_b.successes)
         assert np.array_equal(stats_a.episode_lengths, stats_b.episode_lengths)
         for a, b in zip(episodes_a, episodes_b, strict=True):

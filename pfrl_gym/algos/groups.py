@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -46,6 +46,7 @@ from pfrl_gym.wrappers.success import read_success
 
 __all__ = [
     "AUTO_WORKERS",
+    "EpisodeStopper",
     "GroupEpisode",
     "GroupRolloutEnv",
     "MemberSpec",
@@ -62,6 +63,22 @@ ObservationBatch = dict[str, np.ndarray] | np.ndarray
 """A batch of observations in VecEnv layout: an ``(N, ...)`` array, or a dict of them for Dict spaces."""
 PolicyFn = Callable[[ObservationBatch], tuple[Any, Any, Any]]
 """``policy_fn(obs_batch) -> (actions (N, D), log_probs (N,), features (N, F) or None)``."""
+
+
+class EpisodeStopper(Protocol):
+    """Ends rollouts before their env does (:meth:`GroupRolloutEnv.collect_episodes`'s ``stopper``).
+
+    ``begin`` is called once per iteration, after the reset, with each member's task; then, at every
+    decision step, the stopper sees the active members' rows (their env indices, the features the
+    policy returned for their current observations, ``None`` if it returned none, and the flattened
+    observations, as :class:`GroupEpisode` stores them) and returns a bool per row: ``True`` ends that
+    member's episode there, before it acts (a truncation; its current observation becomes its
+    terminal one).
+    """
+
+    def begin(self, tasks: Sequence[str]) -> None: ...
+
+    def __call__(self, index: np.ndarray, features: np.ndarray | None, observations: np.ndarray) -> np.ndarray: ...
 
 
 @dataclass
@@ -127,11 +144,14 @@ class RolloutStats:
     :param successes: ``(n_groups, group_size)`` bool, the trajectory rewards ``R_i`` of eq. grpo.
     :param episode_lengths: ``(n_groups, group_size)`` env steps per episode.
     :param tasks: ``(n_groups,)`` task of each group (``None``: not recorded).
+    :param stopped: ``(n_groups, group_size)`` bool, the episodes an :class:`EpisodeStopper` ended
+        (``None``: no stopper ran).
     """
 
     successes: np.ndarray
     episode_lengths: np.ndarray
     tasks: np.ndarray | None = None
+    stopped: np.ndarray | None = None
 
     @property
     def success_rate(self) -> float:
@@ -172,6 +192,8 @@ class RolloutStats:
             "all_fail_groups",
         )
         scalars = {prefix + name: float(getattr(self, name)) for name in names}
+        if self.stopped is not None:
+            scalars[prefix + "stopped_early"] = float(self.stopped.mean())
         if self.tasks is not None:  # multi-task: success per task
             episode_tasks = np.repeat(self.tasks, self.successes.shape[1])
             for task, rate in task_success_rates(episode_tasks, self.successes.ravel()).items():
@@ -394,7 +416,12 @@ class GroupRolloutEnv:
     # --- whole episodes ------------------------------------------------------------------
 
     def collect_episodes(
-        self, policy_fn: PolicyFn, iteration: int, clip_actions: bool = True, terminal_features: bool = True
+        self,
+        policy_fn: PolicyFn,
+        iteration: int,
+        clip_actions: bool = True,
+        terminal_features: bool = True,
+        stopper: EpisodeStopper | None = None,
     ) -> tuple[list[GroupEpisode], RolloutStats]:
         """Run one full episode per env (``reset(iteration)``, then step until every env is done).
 
@@ -409,9 +436,14 @@ class GroupRolloutEnv:
         :param terminal_features: call ``policy_fn`` once more, on all terminal observations
             (one batched call, its actions discarded), so that ``features`` has a row per
             observation, terminal included, as the progress advantage needs (eq. progress_advantage).
+        :param stopper: ends episodes early (:class:`EpisodeStopper`); an ended episode keeps the
+            success it had reached (none: its env had not ended it).
         :return: ``(episodes, stats)``: one :class:`GroupEpisode` per env, in env order.
         """
         self.reset(iteration)
+        stopped = np.zeros(self.num_envs, dtype=bool)
+        if stopper is not None:
+            stopper.begin([_task_name(env, self.env_ids[self.group_ids[j]]) for j, env in enumerate(self.envs)])
         observations = self._obs
         max_steps = int(math.ceil(self.horizons.max() / self.chunk_size))
         flat = np.zeros((self.num_envs, max_steps + 1, self.flat_dim), dtype=np.float32)
@@ -432,9 +464,20 @@ class GroupRolloutEnv:
             index = np.flatnonzero(self.active)
             batch = _take(observations, index)
             chunk, log_prob, h = self._call_policy(policy_fn, batch, len(index))
+            flat_batch = flatten_observations(self.observation_space, batch)
+            if stopper is not None:
+                stop = np.asarray(stopper(index, h, flat_batch), dtype=bool).reshape(len(index))
+                if stop.any():
+                    stopped[index[stop]] = True
+                    self.active[index[stop]] = False
+                    keep = ~stop
+                    index, chunk, log_prob, flat_batch = index[keep], chunk[keep], log_prob[keep], flat_batch[keep]
+                    h = None if h is None else h[keep]
+                    if not len(index):
+                        break
             if h is not None and features is None:
                 features = np.zeros((self.num_envs, max_steps + 1, h.shape[1]), dtype=np.float32)
-            flat[index, t] = flatten_observations(self.observation_space, batch)
+            flat[index, t] = flat_batch
             actions[index, t] = chunk
             log_probs[index, t] = log_prob
             if features is not None:
@@ -455,6 +498,7 @@ class GroupRolloutEnv:
             successes=self.successes.reshape(self.n_groups, self.group_size).copy(),
             episode_lengths=self.env_steps.reshape(self.n_groups, self.group_size).copy(),
             tasks=np.array([episode.task for episode in episodes[:: self.group_size]]),
+            stopped=None if stopper is None else stopped.reshape(self.n_groups, self.group_size),
         )
         return episodes, stats
 

@@ -460,6 +460,26 @@ class ProgressField:
         """Whether ``task`` has a goal prototype (at least one successful terminal seen in an update)."""
         return self.buffer is not None and task in self.buffer.tasks and self.prototypes.ready(self.task_index(task))
 
+    @torch.no_grad()
+    def prototype_values(
+        self, observations: np.ndarray, tasks: Sequence[TaskKey], encoder: Encoder | None = None
+    ) -> np.ndarray:
+        """``V_bar(o, prototype of o's task)`` per row (target head, eq. progress_value), ``(N,)``.
+
+        The value every observation has toward its task's goal whatever the rollout's outcome, as a
+        rollout sees it while it runs; NaN for a task without a prototype yet (or unknown to the field).
+        """
+        values = np.full(len(tasks), np.nan, dtype=np.float32)
+        if self.buffer is None or not len(tasks):
+            return values
+        rows = [i for i, task in enumerate(tasks) if task in self.buffer.tasks and self.prototype_ready(task)]
+        if not rows:
+            return values
+        z = self.target_head.embed(self._features(np.asarray(observations)[rows], encoder))
+        goals = torch.stack([self.prototypes.get(self.task_index(tasks[i])) for i in rows])
+        values[rows] = self.target_head.score(z, goals).cpu().numpy()
+        return values
+
     def _advantage_goals(
         self, terminal_embeddings: torch.Tensor, task: Sequence[int], success: Sequence[bool]
     ) -> tuple[torch.Tensor, torch.Tensor]:

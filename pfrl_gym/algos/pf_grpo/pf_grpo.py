@@ -30,6 +30,7 @@ from pfrl_gym.algos.groups import (
     make_group_vec_env,
 )
 from pfrl_gym.algos.iterations import IterationLearner
+from pfrl_gym.algos.pf_grpo.stall import ProgressStallStopper, check_stall_patience
 from pfrl_gym.algos.policies import ChunkedPolicy
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField, advantages_from_values
@@ -370,6 +371,11 @@ class PFGRPO(IterationLearner):
         reward (an oracle diagnostic), for the per-chunk term (:func:`dense_progress`; pair it with
         ``progress_scaling="std"``) and for ``failure_credit`` (:func:`dense_levels`).
     :param loss_aggregation: one of :data:`LOSS_AGGREGATIONS`.
+    :param stall_patience: end a rollout once ``V_bar`` toward its task's prototype has not reached a
+        new maximum for this many decision steps (:class:`~pfrl_gym.algos.pf_grpo.stall.ProgressStallStopper`):
+        the field's judgement that it stalled saves the env steps a failure would spend until its time
+        limit; it keeps its failure. ``None`` (the paper): every rollout runs until its env ends it.
+        Needs the field trained (it is, whenever this is set).
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
         so only ``A_prog`` would move them.
@@ -429,6 +435,7 @@ class PFGRPO(IterationLearner):
         failure_credit: float = 0.0,
         advantage_normalization: str = "group",
         loss_aggregation: str = "chunk",
+        stall_patience: int | None = None,
         skip_uniform_groups: bool = False,
         kl_coef: float = 0.0,
         ent_coef: float = 0.0,
@@ -490,6 +497,7 @@ class PFGRPO(IterationLearner):
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
         self.skip_uniform_groups = bool(skip_uniform_groups)
+        self.stall_patience = None if stall_patience is None else check_stall_patience(stall_patience)
         self.env_spec = env if not isinstance(env, GroupRolloutEnv) else None
         self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
         self.n_groups, self.group_size, self.chunk_size = n_groups, group_size, chunk_size
@@ -617,16 +625,23 @@ class PFGRPO(IterationLearner):
         """What the field reads stored observations through: the policy trunk (no grad) or :class:`RawFeatures`."""
         return self.policy.flat_encoder if self.features == "policy" else RawFeatures(self.observation_space)
 
+    def _stopper(self) -> ProgressStallStopper | None:
+        """The iteration's :class:`ProgressStallStopper` (``stall_patience``), or ``None``."""
+        if self.stall_patience is None:
+            return None
+        encoder = None if self.features == "policy" else self._encoder()
+        return ProgressStallStopper(self.progress_field, self.stall_patience, encoder)
+
     @property
     def trains_field(self) -> bool:
         """Whether iterations add rollouts to the field and update it.
 
         ``train_field`` when given, else whether anything reads the field: ``lambda_prog != 0`` or
-        ``failure_credit > 0``.
+        ``failure_credit > 0`` or ``stall_patience``.
         """
         if self.train_field is not None:
             return bool(self.train_field)
-        return self.lambda_prog != 0 or self.failure_credit > 0
+        return self.lambda_prog != 0 or self.failure_credit > 0 or self.stall_patience is not None
 
     def collect_and_score(self) -> tuple[list[GroupEpisode], RolloutStats, list[np.ndarray], dict[str, float]]:
         """One iteration's rollouts, field updates and per-step advantages ``A`` (eq. sim_advantage).
@@ -636,7 +651,7 @@ class PFGRPO(IterationLearner):
         self.policy.set_training_mode(False)
         metrics: dict[str, float] = {}
         with _timed(metrics, "rollout"):
-            episodes, stats = self.group_env.collect_episodes(self._act, self.iteration)
+            episodes, stats = self.group_env.collect_episodes(self._act, self.iteration, stopper=self._stopper())
         progress: list[np.ndarray] | None = None
         values: list[np.ndarray | None] | None = None
         if self.trains_field:

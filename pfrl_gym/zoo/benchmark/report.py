@@ -275,6 +275,7 @@ def _diagnostics_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
         ("rollout/uniform_groups:mean", "uniform groups (mean)"),
         ("rollout/success_rate:mean", "rollout success (mean)"),
         ("rollout/mean_episode_length", "episode length (last)"),
+        ("rollout/stopped_early:mean", "stopped early (mean)"),
         ("progress/advantage_std:mean", "A_prog std (mean)"),
         ("progress/voc_failure", "VOC failures (last)"),
         ("progress/voc_success", "VOC successes (last)"),

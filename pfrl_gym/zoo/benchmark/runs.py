@@ -53,6 +53,7 @@ DIAGNOSTIC_KEYS = (
     "rollout/all_fail_groups",
     "rollout/uniform_groups",
     "rollout/mean_episode_length",
+    "rollout/stopped_early",
     "progress/advantage_mean",
     "progress/advantage_std",
     "progress/voc_success",
