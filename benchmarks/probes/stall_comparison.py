@@ -1,0 +1,112 @@
+"""mw-ft-stall against mw-ft: the field's stall stop beside GRPO and PF-GRPO from the same BC starts (issue #16).
+
+    python benchmarks/probes/stall_comparison.py [--seeds 0 1]
+
+Reads the finished records of ``benchmarks/mw-ft`` (BC -> GRPO, BC -> PF-GRPO) and ``benchmarks/mw-ft-stall``
+(the same arms with ``stall_patience: 20``), which share their BC starts (the same fingerprint, the same
+machine type), and writes ``benchmarks/mw-ft-stall/comparison.md``: per task and seed the final deterministic
+success on the 50 variations, the env steps of the first evaluation at 0.8 or more, and for the stall arms the
+share of rollouts the field stopped and the number of iterations the 320k env steps bought; then the means.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from _report import write_report  # noqa: E402
+
+TASKS = (
+    "assembly",
+    "basketball",
+    "box-close",
+    "coffee-pull",
+    "hand-insert",
+    "lever-pull",
+    "peg-insert-side",
+    "peg-unplug-side",
+)
+ARMS = (
+    ("mw-ft", "bc_grpo", "GRPO"),
+    ("mw-ft", "bc_pf_grpo", "PF-GRPO"),
+    ("mw-ft-stall", "bc_grpo", "GRPO + field stop"),
+    ("mw-ft-stall", "bc_pf_grpo", "PF-GRPO + field stop"),
+)
+LEVEL = 0.8
+
+
+def record(suite_dir: str, arm: str, task: str, seed: int) -> dict | None:
+    path = Path(__file__).resolve().parents[1] / suite_dir / "runs" / f"pfrl_gym-MetaWorld-{task}-v3" / arm
+    try:
+        return json.loads((path / f"seed{seed}" / "result.json").read_text())
+    except OSError:
+        return None
+
+
+def steps_to_level(curve: dict) -> int | None:
+    return next((s for s, v in zip(curve["steps"], curve["success"], strict=True) if v >= LEVEL), None)
+
+
+def progress_rows(run: dict) -> list[dict]:
+    path = Path(run["run_path"]) / "progress.csv"
+    return list(csv.DictReader(path.open())) if path.is_file() else []
+
+
+def cell(run: dict) -> str:
+    reached = steps_to_level(run["curve"])
+    text = f"{run['success']:.2f} ({'-' if reached is None else f'{reached / 1000:.0f}k'}"
+    rows = progress_rows(run)
+    stopped = [float(r["rollout/stopped_early"]) for r in rows if r.get("rollout/stopped_early")]
+    if stopped:
+        text += f"; stopped {np.mean(stopped):.2f}; {len(rows)} it"
+    return text + ")"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    args = parser.parse_args()
+    header = "| task | BC start | " + " | ".join(name for *_, name in ARMS) + " |"
+    lines = [header, "|---|---:|" + "---|" * len(ARMS)]
+    finals: dict[str, list[float]] = {name: [] for *_, name in ARMS}
+    curves: dict[str, list[float]] = {name: [] for *_, name in ARMS}
+    ratios: list[float] = []
+    for task in TASKS:
+        for seed in args.seeds:
+            runs = [record(suite, arm, task, seed) for suite, arm, _ in ARMS]
+            if any(run is None for run in runs):
+                continue  # only seeds every arm has, so the means are paired
+            start = runs[0]["parent_success"]
+            lines.append(f"| {task} (seed {seed}) | {start:.2f} | " + " | ".join(cell(run) for run in runs) + " |")
+            for (_, _, name), run in zip(ARMS, runs, strict=True):
+                finals[name].append(run["success"])
+                curves[name].append(float(np.mean(run["curve"]["success"][1:])))
+            grpo, stop = steps_to_level(runs[0]["curve"]), steps_to_level(runs[3]["curve"])
+            if grpo is not None and stop is not None:
+                ratios.append(stop / grpo)
+    n = len(finals["GRPO"])
+    lines.append(f"| mean final ({n} runs each) | | " + " | ".join(f"{np.mean(v):.3f}" for v in finals.values()) + " |")
+    lines.append("| mean of the 6 evaluations | | " + " | ".join(f"{np.mean(v):.3f}" for v in curves.values()) + " |")
+    ratio_text = (
+        f"Env steps to {LEVEL} of PF-GRPO + field stop over GRPO's, where both got there: "
+        + ", ".join(f"{r:.2f}" for r in ratios)
+        + (f" (median {np.median(ratios):.2f})" if ratios else "")
+    )
+    command = "python benchmarks/probes/stall_comparison.py " + " ".join(sys.argv[1:])
+    body = (
+        f"`{command}`\n\nFinal deterministic success (env steps of the first evaluation at >= {LEVEL}; for the stop "
+        "arms the mean share of rollouts the field stopped and the iterations run).\n\n"
+        + "\n".join(lines)
+        + f"\n\n{ratio_text}\n"
+    )
+    write_report("mw-ft-stall/comparison.md", "mw-ft with and without the field's stall stop", body)
+
+
+if __name__ == "__main__":
+    main()
