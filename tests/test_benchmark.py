@@ -181,6 +181,23 @@ def test_adopt_runs_takes_the_same_runs_with_their_parents_and_nothing_else(tmp_
         adopt_runs(suite, src, source, src)
 
 
+def test_a_child_is_adopted_onto_a_reproduction_of_its_parent_and_not_onto_another_run(tmp_path):
+    from pfrl_gym.zoo.benchmark.runner import adopt_runs
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="dest", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0, 1))
+    source = replace(suite, name="src")
+    src, dest = tmp_path / "src", tmp_path / "dest"
+    for seed in (0, 1):
+        _write_result(src, source, RunKey(task, "bc", seed), run_path=f"/src/bc{seed}", success=0.5)
+        _write_result(src, source, RunKey(task, "bc_grpo", seed), run_path=f"/src/grpo{seed}")
+    _write_result(dest, suite, RunKey(task, "bc", 0), run_path="/rerun/bc0", success=0.5)  # the same run, rerun
+    _write_result(dest, suite, RunKey(task, "bc", 1), run_path="/other/bc1", success=0.7)  # another start
+    outcome = adopt_runs(suite, dest, source, src)
+    assert outcome.adopted == [RunKey(task, "bc_grpo", 0)]
+    assert "not the run it started from" in outcome.skipped[RunKey(task, "bc_grpo", 1)]
+
+
 def test_adopting_a_parent_alone_flags_the_children_it_orphans(tmp_path):
     from pfrl_gym.zoo.benchmark.runner import adopt_runs
 

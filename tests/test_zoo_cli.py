@@ -396,9 +396,8 @@ def test_config_entries_resolve_exact_id_then_pattern_then_default(tmp_path):
     # a Meta-World task no config names gets the tuned Meta-World entry, not the generic default
     ppo = resolve_config(get_algo("ppo"), "pfrl_gym/MetaWorld-basketball-v3")
     assert ppo.env_kwargs == {"reward_type": "dense"} and ppo.source.endswith("ppo.yml:pfrl_gym/MetaWorld-*-v3")
-    assert resolve_config(get_algo("pf_grpo"), "pfrl_gym/MetaWorld-basketball-v3").hyperparams["progress_credit"] == (
-        "episode"
-    )
+    pf_grpo = resolve_config(get_algo("pf_grpo"), "pfrl_gym/MetaWorld-basketball-v3").hyperparams
+    assert pf_grpo["progress_credit"] == "episode" and pf_grpo["stall_patience"] == 20
     conf = tmp_path / "only_metaworld.yml"
     conf.write_text('"pfrl_gym/MetaWorld-*-v3": {n_timesteps: 10}\n')
     with pytest.raises(ZooError, match="no pattern matching it and no 'default' entry"):

@@ -31,6 +31,14 @@
 # Graded failure rewards (failure_credit 0.5) with one std per iteration (advantage_normalization: iteration)
 # tie GRPO there (0.662 vs 0.673, seed 0), as does the same credit from the env's dense reward, an oracle
 # (0.655; benchmarks/mw-ft-targets-none-credit-oracle-iter/notes.md): not made the default.
+# On Meta-World the field also ends stalled rollouts (stall_patience: 20, PFGRPO's class default None): a rollout whose
+# V toward its task prototype has had no new maximum for 20 decision steps (100 env steps) stops there as a failure,
+# so the failures that would run to the 500-step limit stop costing env steps and the budget buys about twice the
+# iterations. From mw-ft's BC starts (8 tasks x 2 seeds, benchmarks/mw-ft-stall/notes.md) PF-GRPO with it ends at
+# 0.698 against 0.629 without it and GRPO's 0.670, at or above PF-GRPO without it on 14 of 16 runs, and reaches 0.8
+# in a median 0.35 of GRPO's env steps where both do; before training it ended none of 46 successes early
+# (benchmarks/probes/stall_truncation.md). Not measured from PF-AWR starts (whose field ended 5 of 33 assembly
+# successes early in that probe), on MT10 or from competent starts.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
@@ -86,6 +94,7 @@ pfrl_gym/PointReach-v0:  # n_workers stays 1: its physics is too cheap for proce
   policy_kwargs: {trunk: mlp}
   field_kwargs: {hidden_dim: 256, failure_targets: none}  # applied to a pretrained run's field too
   progress_credit: episode  # each rollout's mean A_prog on all its chunks (see the header)
+  stall_patience: 20  # the field ends a rollout after 20 chunks without a new best V toward the prototype (see the header)
 
 pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration are one per task
   <<: *metaworld

@@ -6,7 +6,8 @@ Reads the finished records of ``benchmarks/mw-ft`` (BC -> GRPO, BC -> PF-GRPO) a
 (the same arms with ``stall_patience: 20``), which share their BC starts (the same fingerprint, the same
 machine type), and writes ``benchmarks/mw-ft-stall/comparison.md``: per task and seed the final deterministic
 success on the 50 variations, the env steps of the first evaluation at 0.8 or more, and for the stall arms the
-share of rollouts the field stopped and the number of iterations the 320k env steps bought; then the means.
+share of rollouts the field stopped and the number of iterations the 320k env steps bought; then the means (a
+row needs GRPO and PF-GRPO + stop; an arm's mean is over the rows it has).
 """
 
 from __future__ import annotations
@@ -80,18 +81,20 @@ def main() -> None:
     for task in TASKS:
         for seed in args.seeds:
             runs = [record(suite, arm, task, seed) for suite, arm, _ in ARMS]
-            if any(run is None for run in runs):
-                continue  # only seeds every arm has, so the means are paired
+            if runs[0] is None or runs[3] is None:
+                continue  # a row needs GRPO and PF-GRPO + stop, so their means are paired
             start = runs[0]["parent_success"]
-            lines.append(f"| {task} (seed {seed}) | {start:.2f} | " + " | ".join(cell(run) for run in runs) + " |")
+            cells = ["–" if run is None else cell(run) for run in runs]
+            lines.append(f"| {task} (seed {seed}) | {start:.2f} | " + " | ".join(cells) + " |")
             for (_, _, name), run in zip(ARMS, runs, strict=True):
-                finals[name].append(run["success"])
-                curves[name].append(float(np.mean(run["curve"]["success"][1:])))
+                if run is not None:
+                    finals[name].append(run["success"])
+                    curves[name].append(float(np.mean(run["curve"]["success"][1:])))
             grpo, stop = steps_to_level(runs[0]["curve"]), steps_to_level(runs[3]["curve"])
             if grpo is not None and stop is not None:
                 ratios.append(stop / grpo)
-    n = len(finals["GRPO"])
-    lines.append(f"| mean final ({n} runs each) | | " + " | ".join(f"{np.mean(v):.3f}" for v in finals.values()) + " |")
+    means = [f"{np.mean(v):.3f} ({len(v)})" for v in finals.values()]
+    lines.append("| mean final (runs) | | " + " | ".join(means) + " |")
     lines.append("| mean of the 6 evaluations | | " + " | ".join(f"{np.mean(v):.3f}" for v in curves.values()) + " |")
     ratio_text = (
         f"Env steps to {LEVEL} of PF-GRPO + field stop over GRPO's, where both got there: "

@@ -119,9 +119,10 @@ def adopt_runs(
     suite (one of ``source``'s accepted fingerprints) and the two suites' run fingerprints of the arm
     are equal (:meth:`~pfrl_gym.zoo.benchmark.suite.Suite.run_fingerprint`: the same resolved config,
     demonstrations, budgets and parents). A child is adopted only together with its parent, or onto a
-    parent record in ``out_dir`` that is the very run it started from, so every adopted child keeps
-    its own start. The copy carries ``suite``'s fingerprint and an ``adopted_from`` entry (source
-    suite, folder and fingerprint); its ``run_path`` still points at the source's model.
+    parent record in ``out_dir`` that is the run it started from or a reproduction of it (the same final
+    success: a seeded run rerun on the same machine type), so every adopted child keeps its own start.
+    The copy carries ``suite``'s fingerprint and an ``adopted_from`` entry (source suite, folder and
+    fingerprint); its ``run_path`` still points at the source's model.
 
     :param replace: also replace a finished record of ``out_dir`` (e.g. one made on another machine,
         whose parent differs from the source's); without it such keys are left as they are.
@@ -149,8 +150,7 @@ def adopt_runs(
             continue
         parent = key.parent
         if parent is not None and parent not in outcome.adopted:
-            here = existing.get(parent)
-            if here is None or here.get("run_path") != source_records.get(parent, {}).get("run_path"):
+            if not _same_run(existing.get(parent), source_records.get(parent)):
                 outcome.skipped[key] = f"its parent {parent.arm} in {out} is not the run it started from"
                 continue
         adopted = dict(record)
@@ -165,6 +165,17 @@ def adopt_runs(
     replaced = set(outcome.adopted)
     outcome.orphaned = [key for key in existing if key.parent in replaced and key not in replaced]
     return outcome
+
+
+def _same_run(here: RunRecord | None, there: RunRecord | None) -> bool:
+    """Whether two records of one (task, arm, seed) with equal run fingerprints are the same start for a child:
+    the very run (same folder), or a reproduction of it (the same final success, overall and per task, as a
+    rerun of a seeded run on one machine type gives)."""
+    if here is None or there is None:
+        return False
+    if here.get("run_path") == there.get("run_path"):
+        return True
+    return here.get("success") == there.get("success") and here.get("task_success") == there.get("task_success")
 
 
 def run_suite(
