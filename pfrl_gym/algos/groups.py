@@ -441,9 +441,10 @@ class GroupRolloutEnv:
         :return: ``(episodes, stats)``: one :class:`GroupEpisode` per env, in env order.
         """
         self.reset(iteration)
+        tasks = self._member_tasks()
         stopped = np.zeros(self.num_envs, dtype=bool)
         if stopper is not None:
-            stopper.begin([_task_name(env, self.env_ids[self.group_ids[j]]) for j, env in enumerate(self.envs)])
+            stopper.begin(tasks)
         observations = self._obs
         max_steps = int(math.ceil(self.horizons.max() / self.chunk_size))
         flat = np.zeros((self.num_envs, max_steps + 1, self.flat_dim), dtype=np.float32)
@@ -491,7 +492,7 @@ class GroupRolloutEnv:
         if features is not None and terminal_features:
             features[rows, lengths] = self._call_policy(policy_fn, _copy(observations), self.num_envs)[2]
         episodes = [
-            self._episode(j, flat, actions, log_probs, rewards, features, int(lengths[j]), terminal_features)
+            self._episode(j, tasks[j], flat, actions, log_probs, rewards, features, int(lengths[j]), terminal_features)
             for j in range(self.num_envs)
         ]
         stats = RolloutStats(
@@ -535,7 +536,7 @@ class GroupRolloutEnv:
             self._reset_members(np.concatenate([batch, np.full(self.num_envs - n, batch[-1])]))
             self.active[:] = np.arange(self.num_envs) < n
             self.successes[:], self.env_steps[:], self.returns[:] = False, 0, 0.0
-            tasks += [_task_name(self.envs[j], self.env_ids[self.group_ids[j]]) for j in range(n)]
+            tasks += self._member_tasks()[:n]
             while self.active.any():
                 index = np.flatnonzero(self.active)
                 actions = np.asarray(act(_take(self._obs, index)), dtype=np.float32).reshape(len(index), -1)
@@ -577,9 +578,14 @@ class GroupRolloutEnv:
             raise ValueError(f"policy_fn returned features of shape {features.shape}; it must return ({n}, F)")
         return actions.reshape(n, self.action_dim), log_probs.reshape(n), features
 
+    def _member_tasks(self) -> list[str]:
+        """Each member's task as its last reset set it (a multi-task env switches task on reset)."""
+        return [_task_name(env, self.env_ids[group]) for env, group in zip(self.envs, self.group_ids, strict=True)]
+
     def _episode(
         self,
         j: int,
+        task: str,
         flat: np.ndarray,
         actions: np.ndarray,
         log_probs: np.ndarray,
@@ -600,7 +606,7 @@ class GroupRolloutEnv:
             episode_return=float(self.returns[j]),
             group=group,
             env_index=j,
-            task=_task_name(self.envs[j], self.env_ids[group]),  # read after the reset: multi-task envs switch
+            task=task,
             instruction=_instruction(self.envs[j]),
             seed=int(self.group_seeds[group]),
             rewards=rewards[j, :length].copy(),

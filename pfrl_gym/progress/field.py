@@ -470,9 +470,7 @@ class ProgressField:
         rollout sees it while it runs; NaN for a task without a prototype yet (or unknown to the field).
         """
         values = np.full(len(tasks), np.nan, dtype=np.float32)
-        if self.buffer is None or not len(tasks):
-            return values
-        rows = [i for i, task in enumerate(tasks) if task in self.buffer.tasks and self.prototype_ready(task)]
+        rows = [i for i, task in enumerate(tasks) if self.prototype_ready(task)]
         if not rows:
             return values
         z = self.target_head.embed(self._features(np.asarray(observations)[rows], encoder))

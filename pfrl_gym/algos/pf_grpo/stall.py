@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pfrl_gym.algos.groups import _check_positive_int
 from pfrl_gym.progress.field import Encoder, ProgressField
 
 __all__ = ["ProgressStallStopper", "check_stall_patience"]
@@ -24,8 +25,7 @@ __all__ = ["ProgressStallStopper", "check_stall_patience"]
 
 def check_stall_patience(patience: object) -> int:
     """``patience`` as a positive int of decision steps, or a ValueError that says what it must be."""
-    if isinstance(patience, bool) or not isinstance(patience, (int, np.integer)) or patience < 1:
-        raise ValueError(f"stall patience must be a positive number of decision steps, got {patience!r}")
+    _check_positive_int(patience, "stall patience (decision steps)")
     return int(patience)
 
 

@@ -137,9 +137,7 @@ def adopt_runs(
         record = source_records.get(key)
         if record is None:
             continue
-        if key.arm not in source.arms or source.run_fingerprint(key.arm, key.task) != suite.run_fingerprint(
-            key.arm, key.task
-        ):
+        if source.run_fingerprint(key.arm, key.task) != suite.run_fingerprint(key.arm, key.task):
             outcome.skipped[key] = f"{source.name}'s {key.arm} is another run (its run fingerprint differs)"
             continue
         if key in existing and existing[key].get("run_path") == record.get("run_path"):
