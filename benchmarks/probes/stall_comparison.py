@@ -2,9 +2,11 @@
 
     python benchmarks/probes/stall_comparison.py [--seeds 0 1]
 
-Reads the finished records of ``benchmarks/mw-ft`` (BC -> GRPO, BC -> PF-GRPO) and ``benchmarks/mw-ft-stall``
-(the same arms with ``stall_patience: 20``), which share their BC starts (the same fingerprint, the same
-machine type), and writes ``benchmarks/mw-ft-stall/comparison.md``: per task and seed the final deterministic
+Reads the finished records of BC -> GRPO (``benchmarks/mw-ft``), BC -> PF-GRPO without the stop
+(``benchmarks/mw-ft-targets-none-episode``: mw-ft's PF-GRPO arm before ``stall_patience: 20`` became the zoo
+default), GRPO with the stop (``benchmarks/mw-ft-stall``) and PF-GRPO with the stop (``benchmarks/mw-ft``, whose
+seeds 0-1 are adopted from ``benchmarks/mw-ft-stall``). All share their BC starts (the same fingerprint, the same
+machine type). It writes ``benchmarks/mw-ft-stall/comparison.md``: per task and seed the final deterministic
 success on the 50 variations, the env steps of the first evaluation at 0.8 or more, and for the stall arms the
 share of rollouts the field stopped and the number of iterations the 320k env steps bought; then the means (a
 row needs GRPO and PF-GRPO + stop; an arm's mean is over the rows it has).
@@ -35,9 +37,9 @@ TASKS = (
 )
 ARMS = (
     ("mw-ft", "bc_grpo", "GRPO"),
-    ("mw-ft", "bc_pf_grpo", "PF-GRPO"),
+    ("mw-ft-targets-none-episode", "bc_pf_grpo", "PF-GRPO"),
     ("mw-ft-stall", "bc_grpo", "GRPO + field stop"),
-    ("mw-ft-stall", "bc_pf_grpo", "PF-GRPO + field stop"),
+    ("mw-ft", "bc_pf_grpo", "PF-GRPO + field stop"),
 )
 LEVEL = 0.8
 
