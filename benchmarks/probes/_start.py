@@ -8,7 +8,8 @@ from pfrl_gym.algos.pf_grpo import PFGRPO
 from pfrl_gym.zoo.algos import get_algo
 from pfrl_gym.zoo.config import resolve_config
 
-#: first iteration index of a probe: group seeds no run of the suites used at their budget
+#: first iteration index of a probe: group seeds no run of the suites used at their budget (on Meta-World the
+#: variations are seed % 50, so a probe's starts repeat variations the runs saw)
 FRESH = 1000
 
 

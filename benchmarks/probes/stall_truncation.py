@@ -10,7 +10,8 @@ failure's chunks come after the policy stopped making progress (on hand-insert t
 give GRPO the same success labels for fewer env steps, if it never ends a rollout that would still
 have succeeded. This probe measures both sides on fresh rollouts of a suite's start (``--arm``, seed 0),
 with the zoo's PF-GRPO config and its field after the warm-up, ``--batches`` iterations of 4 groups x 8
-(group seeds no run of the suites used):
+(group seeds no run of the suites used, though on Meta-World they are variations 0-7: a reset seed picks
+variation seed % 50):
 
 - ``saved``: the share of the iteration's env steps the rule would not have run;
 - ``successes cut``: the share of successful rollouts the rule would have ended before their success
@@ -19,6 +20,10 @@ with the zoo's PF-GRPO config and its field after the warm-up, ``--batches`` ite
 
 A control rule without the field ends a rollout once the hand (Meta-World's observation[0:3]) has moved
 less than 1 cm over the last ``W`` decision steps. Writes ``benchmarks/probes/stall_truncation.md``.
+
+``--trained`` asks the same of a finished PF-GRPO run (``--arm bc_pf_grpo``): its final policy, field and
+prototypes, as the stop sees them at the end of training. Rollouts still run to their end here (no stopper),
+so the successes the rule would have cut, the wrong labels it gives in training, are counted.
 """
 
 from __future__ import annotations
@@ -33,8 +38,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import write_report  # noqa: E402
-from _start import pf_grpo_from_bc  # noqa: E402
+from _start import FRESH, pf_grpo_from_bc  # noqa: E402
 
+from pfrl_gym.algos.pf_grpo import PFGRPO  # noqa: E402
 from pfrl_gym.data.trajectory import Trajectory  # noqa: E402
 from pfrl_gym.zoo.benchmark.runs import RunKey, read_record  # noqa: E402
 from pfrl_gym.zoo.runs import Run  # noqa: E402
@@ -70,16 +76,23 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", required=True, help="Meta-World task names, e.g. assembly-v3")
     parser.add_argument("--batches", type=int, default=2)
     parser.add_argument("--model", default=None, help="the start's model folder (default: the record's run_path)")
+    parser.add_argument("--seed", type=int, default=0, help="the record's seed")
+    parser.add_argument("--trained", action="store_true", help="the arm is a finished PF-GRPO run: load it as it ended")
     parser.add_argument("--out", default="probes/stall_truncation.md", help="relative to benchmarks/")
     args = parser.parse_args()
     torch.set_num_threads(1)
     rows = []
     for task in args.tasks:
         env_id = f"pfrl_gym/MetaWorld-{task}"
-        record = read_record(Path(args.suite_dir).resolve(), RunKey(env_id, args.arm, 0))
+        record = read_record(Path(args.suite_dir).resolve(), RunKey(env_id, args.arm, args.seed))
         if record is None:
-            raise SystemExit(f"{args.suite_dir} has no {args.arm} seed 0 record of {env_id}")
-        model = pf_grpo_from_bc(Run.load(Path(args.model or record["run_path"])).model_path, env_id)
+            raise SystemExit(f"{args.suite_dir} has no {args.arm} seed {args.seed} record of {env_id}")
+        model_path = Run.load(Path(args.model or record["run_path"])).model_path
+        if args.trained:
+            model = PFGRPO.load(model_path, n_workers=1)
+            model.iteration = FRESH
+        else:
+            model = pf_grpo_from_bc(model_path, env_id)
         episodes = []
         for _ in range(args.batches):
             batch, _ = model.group_env.collect_episodes(model._act, model.iteration)
