@@ -37,7 +37,9 @@
 # iterations. From mw-ft's BC starts (8 tasks x 2 seeds, benchmarks/mw-ft-stall/notes.md) PF-GRPO with it ends at
 # 0.698 against 0.629 without it and GRPO's 0.670, at or above PF-GRPO without it on 14 of 16 runs, and reaches 0.8
 # in a median 0.35 of GRPO's env steps where both do; before training it ended none of 46 successes early
-# (benchmarks/probes/stall_truncation.md). Not measured from PF-AWR starts (whose field ended 5 of 33 assembly
+# (benchmarks/probes/stall_truncation.md), and the trained runs' final fields 6 of 425
+# (benchmarks/probes/stall_truncation_trained.md). With mw-ft's seed 2: 0.685 vs GRPO 0.642 over 24 paired runs
+# (benchmarks/mw-ft/notes.md); on three tasks nothing was tuned on 0.93 vs 0.85 (benchmarks/mw-ft-dev/notes.md). Not measured from PF-AWR starts (whose field ended 5 of 33 assembly
 # successes early in that probe), on MT10 or from competent starts.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
@@ -50,7 +52,7 @@ default: &default
   n_groups: 4
   group_size: 8
   lambda_prog: 1.0
-  learning_rate: !!float 2e-5  # 1e-4 gave approx KL 2.6 per iteration on coffee-pull; benchmarks/online_guards.md
+  learning_rate: !!float 2e-5  # 1e-4 gave approx KL 2.6 per iteration on coffee-pull (benchmarks/online_guards.md); 5e-5: +0.03, within noise (benchmarks/mw-ft-dev/notes.md)
   dual_clip: 3.0
   n_epochs: 4
   batch_size: 256
