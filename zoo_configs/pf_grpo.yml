@@ -39,8 +39,10 @@
 # in a median 0.35 of GRPO's env steps where both do; before training it ended none of 46 successes early
 # (benchmarks/probes/stall_truncation.md), and the trained runs' final fields 6 of 425
 # (benchmarks/probes/stall_truncation_trained.md). With mw-ft's seed 2: 0.685 vs GRPO 0.642 over 24 paired runs
-# (benchmarks/mw-ft/notes.md); on three tasks nothing was tuned on 0.92 vs 0.84, 2 seeds (benchmarks/mw-ft-dev/notes.md). Not measured from PF-AWR starts (whose field ended 5 of 33 assembly
-# successes early in that probe), on MT10 or from competent starts.
+# (benchmarks/mw-ft/notes.md); on three tasks nothing was tuned on 0.92 vs 0.84, 2 seeds
+# (benchmarks/mw-ft-dev/notes.md). From mw-ft's PF-AWR starts (seed 0; that probe had their field end 5 of 33
+# assembly successes early) PF-GRPO with it goes 0.47 -> 0.69, above the start on all 8 tasks. Not measured on MT10
+# or from competent starts.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
