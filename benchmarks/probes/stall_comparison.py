@@ -15,8 +15,6 @@ row needs GRPO and PF-GRPO + stop; an arm's mean is over the rows it has).
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 from pathlib import Path
 
@@ -24,6 +22,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _report import write_report  # noqa: E402
+
+from pfrl_gym.zoo.benchmark.report import steps_to_reach  # noqa: E402
+from pfrl_gym.zoo.benchmark.runs import RunKey, read_diagnostics, read_record  # noqa: E402
 
 TASKS = (
     "assembly",
@@ -44,30 +45,19 @@ ARMS = (
 LEVEL = 0.8
 
 
+BENCHMARKS = Path(__file__).resolve().parents[1]
+
+
 def record(suite_dir: str, arm: str, task: str, seed: int) -> dict | None:
-    path = Path(__file__).resolve().parents[1] / suite_dir / "runs" / f"pfrl_gym-MetaWorld-{task}-v3" / arm
-    try:
-        return json.loads((path / f"seed{seed}" / "result.json").read_text())
-    except OSError:
-        return None
-
-
-def steps_to_level(curve: dict) -> int | None:
-    return next((s for s, v in zip(curve["steps"], curve["success"], strict=True) if v >= LEVEL), None)
-
-
-def progress_rows(run: dict) -> list[dict]:
-    path = Path(run["run_path"]) / "progress.csv"
-    return list(csv.DictReader(path.open())) if path.is_file() else []
+    return read_record(BENCHMARKS / suite_dir, RunKey(f"pfrl_gym/MetaWorld-{task}-v3", arm, seed))
 
 
 def cell(run: dict) -> str:
-    reached = steps_to_level(run["curve"])
+    reached = steps_to_reach(run["curve"], LEVEL)
     text = f"{run['success']:.2f} ({'-' if reached is None else f'{reached / 1000:.0f}k'}"
-    rows = progress_rows(run)
-    stopped = [float(r["rollout/stopped_early"]) for r in rows if r.get("rollout/stopped_early")]
-    if stopped:
-        text += f"; stopped {np.mean(stopped):.2f}; {len(rows)} it"
+    logged = read_diagnostics(Path(run["run_path"]), ("rollout/stopped_early", "time/iterations"))
+    if "rollout/stopped_early" in logged:
+        text += f"; stopped {logged['rollout/stopped_early:mean']:.2f}; {logged['time/iterations']:.0f} it"
     return text + ")"
 
 
@@ -92,7 +82,7 @@ def main() -> None:
                 if run is not None:
                     finals[name].append(run["success"])
                     curves[name].append(float(np.mean(run["curve"]["success"][1:])))
-            grpo, stop = steps_to_level(runs[0]["curve"]), steps_to_level(runs[3]["curve"])
+            grpo, stop = steps_to_reach(runs[0]["curve"], LEVEL), steps_to_reach(runs[3]["curve"], LEVEL)
             if grpo is not None and stop is not None:
                 ratios.append(stop / grpo)
     means = [f"{np.mean(v):.3f} ({len(v)})" for v in finals.values()]
