@@ -1,6 +1,6 @@
 # Issue #16: mw-ft-dev (benchmarks/suites/mw-ft-dev.yml: dial-turn, hammer, pick-out-of-hole, tasks nothing was
 # tuned on) with PF-GRPO at 2.5x the zoo's online learning rate (5e-5 instead of 2e-5). With the stall stop an
-# iteration's approx KL is 0.006-0.02 on mw-ft and the policy's entropy does not move over 50-95 iterations
+# iteration's approx KL is 0.006-0.02 on mw-ft and the policy's entropy does not move over 46-91 iterations
 # (benchmarks/mw-ft-stall), while several tasks sit at 0.8 for the last half of the budget; 2e-5 was chosen against
 # 1e-4 (KL 2.6 on coffee-pull, benchmarks/online_guards.md) and nothing in between was tried. Its BC runs are
 # mw-ft-dev's (same fingerprint; adopt them with --adopt-from).
