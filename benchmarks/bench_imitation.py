@@ -56,6 +56,8 @@ ARMS = (
     "pf_awr_success",
     "pf_awr_beta05",
     "pf_awr_fnone",
+    "pf_awr_normw",
+    "pf_awr_raw",
     "bc_taskinput",
     "bc_transformer",
     "reference",
@@ -69,6 +71,8 @@ ARM_LABELS = {
     "pf_awr_success": "PF-AWR (successes only)",
     "pf_awr_beta05": "PF-AWR (beta 0.5, clip 20)",
     "pf_awr_fnone": "PF-AWR (failures as negatives only)",
+    "pf_awr_normw": "PF-AWR (weights / batch mean)",
+    "pf_awr_raw": "PF-AWR (field on raw states)",
     "bc_taskinput": "BC (per-task statistics and input layers)",
     "bc_transformer": "BC (transformer trunk)",
     "reference": "reference MLP",
@@ -86,6 +90,10 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
     "pf_awr_beta05": ("pf_awr", {"beta": 0.5, "weight_max": 20.0}),
     # the field trains failed demos only as contrastive negatives (PF-GRPO's Meta-World default)
     "pf_awr_fnone": ("pf_awr", {"field_kwargs": {"hidden_dim": 256, "failure_targets": "none"}}),
+    # the weights divided by their batch mean: the policy's step size as BC's
+    "pf_awr_normw": ("pf_awr", {"normalize_weights": True}),
+    # the field reads the observations themselves, not the policy trunk that trains beside it
+    "pf_awr_raw": ("pf_awr", {"features": "raw"}),
     "bc_transformer": ("bc", {"policy_kwargs": {"trunk": "transformer"}}),
     "bc_pertask": ("bc", {"policy_kwargs": PER_TASK_POLICY}),
     "pf_awr_pertask": ("pf_awr", {"policy_kwargs": PER_TASK_POLICY}),

@@ -366,6 +366,17 @@ def test_a_finished_suite_is_not_redone_and_a_view_reuses_its_runs(smoke_out, ca
     assert stamps == {path: path.stat().st_mtime_ns for path in smoke_out.glob("runs/*/*/seed*/result.json")}
 
 
+def test_a_run_of_some_arms_keeps_the_whole_suite_in_its_default_report(smoke_out, capsys):
+    """``--arms`` without ``--report`` runs part of the suite; results.md still reports every finished arm."""
+    arms = {row["arm"] for row in _read_csv(smoke_out / "results.csv")}
+    assert {"bc", "pf_awr", "bc_pf_grpo"} <= arms
+    assert main(["benchmark", "--suite", "smoke", "--out", str(smoke_out), "--arms", "bc"]) == 0
+    assert "1 of 1 runs already finished" in capsys.readouterr().out
+    assert {row["arm"] for row in _read_csv(smoke_out / "results.csv")} == arms
+    assert main(["benchmark", "--suite", "smoke", "--out", str(smoke_out), "--arms", "bc", "--report-only"]) == 0
+    assert {row["arm"] for row in _read_csv(smoke_out / "results.csv")} == arms
+
+
 def test_records_without_models_are_rerun_when_a_child_needs_them(smoke_out, tmp_path, capsys):
     """A fresh checkout holds committed result.json files but no models: a child to run reruns its parent."""
     import shutil

@@ -6,6 +6,7 @@
     pfrl-zoo benchmark --suite mw-dev --seeds 3 --jobs 2
     pfrl-zoo benchmark --suite my_tasks.yml --budget 20000 --out results/mine
     pfrl-zoo benchmark --suite mw-dev --arms bc pf_awr --report benchmarks/offline.md   # a view, runs reused
+    pfrl-zoo benchmark --suite mw-ft --arms bc_grpo --seeds 3   # more runs; results.md still covers every arm
     pfrl-zoo benchmark --suite mw-dev --ray --ray-address auto
     pfrl-zoo benchmark --suite mw-ft --arms bc bc_grpo --adopt-from my_pilot.yml benchmarks/my-pilot
 """
@@ -47,7 +48,11 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--out", default=None, help="output folder (default: benchmarks/<suite>)")
     parser.add_argument(
-        "--report", default=None, help="markdown report path (default: <out>/results.md); CSV and PNGs beside it"
+        "--report",
+        default=None,
+        help="markdown report path; CSV and PNGs beside it. Default <out>/results.md, which covers the whole "
+        "suite (its finished runs in <out>) even when --arms/--seeds/--tasks run part of it; a path given here "
+        "reports only that part",
     )
     parser.add_argument("--num-threads", type=int, default=1, help="torch threads per run")
     parser.add_argument("--ray", action="store_true", help="dispatch runs as Ray tasks (pip install 'pfrl-gym[ray]')")
@@ -79,13 +84,17 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
         return 0
     if args.suite is None:
         parser.error("benchmark needs --suite NAME (see --list) or --suite PATH.yml")
-    suite = load_suite(args.suite).with_overrides(seeds=args.seeds, budget=args.budget)
+    whole = load_suite(args.suite).with_overrides(budget=args.budget)
+    suite = whole.with_overrides(seeds=args.seeds)
+    if args.seeds is not None:  # the report keeps the suite's other seeds' finished runs
+        whole = replace(whole, seeds=tuple(sorted(set(whole.seeds) | set(suite.seeds))))
     if args.arms:
         suite = replace(suite, arms=tuple(args.arms))
     if args.tasks:
         suite = replace(suite, tasks=tuple(args.tasks))
     if args.ablations:
-        suite = replace(suite, ablations=True)
+        suite, whole = replace(suite, ablations=True), replace(whole, ablations=True)
+    shown = whole if args.report is None else suite  # results.md covers the whole suite; --report, this part
     out = Path(args.out) if args.out else Path("benchmarks") / suite.name
     command = "pfrl-zoo " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     if args.replace and args.adopt_from is None:
@@ -95,7 +104,7 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     if args.report_only or args.adopt_from is not None:
         from pfrl_gym.zoo.benchmark.runner import report_finished
 
-        print(f"report: {report_finished(suite, out, command, report=args.report)}")
+        print(f"report: {report_finished(shown, out, command, report=args.report)}")
         return 0
     executor = make_executor(args.jobs, ray=args.ray, ray_address=args.ray_address)
     try:
@@ -107,6 +116,7 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
             threads=args.num_threads,
             report=args.report,
             workers=workers_per_run(args.jobs, args.ray),
+            report_suite=shown,
         )
     finally:
         executor.shutdown()

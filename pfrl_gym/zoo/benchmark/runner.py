@@ -100,6 +100,20 @@ def report_finished(suite: Suite, out_dir: str | Path, command: str, report: str
     return write_report(suite, out, records, {}, missing, command, time.time(), report)
 
 
+def _write_suite_report(
+    shown: Suite, out: Path, outcome: SuiteOutcome, command: str, started: float, report: str | Path | None
+) -> Path:
+    """The report of ``shown``: this run's records, failures and skips over the finished runs already in ``out``."""
+    keys = suite_keys(shown)
+    records = {**finished_records(shown, out), **outcome.records}
+    records = {key: records[key] for key in keys if key in records}
+    skipped = {
+        key: outcome.skipped.get(key, "not run yet") for key in keys if key not in records and key not in outcome.failed
+    }
+    failed = {key: message for key, message in outcome.failed.items() if key in set(keys)}
+    return write_report(shown, out, records, failed, skipped, command, started, report)
+
+
 @dataclass
 class AdoptOutcome:
     """What :func:`adopt_runs` took over (``adopted``) and why it left the other source records."""
@@ -185,6 +199,7 @@ def run_suite(
     verbose: int = 1,
     report: str | Path | None = None,
     workers: int = 1,
+    report_suite: Suite | None = None,
 ) -> SuiteOutcome:
     """Run (or resume) ``suite`` into ``out_dir`` through ``executor`` and write its report.
 
@@ -194,6 +209,9 @@ def run_suite(
         (``pfrl-zoo benchmark`` gives each of its ``--jobs`` runs an equal share of the CPUs).
     :param report: where the markdown report goes (default ``<out_dir>/results.md``; see
         :func:`~pfrl_gym.zoo.benchmark.report.write_report`).
+    :param report_suite: the suite the report covers, when ``suite`` runs only part of it (some
+        arms, seeds or tasks): its other finished runs in ``out_dir`` are reported beside this
+        run's, its unfinished ones listed as not run yet. Default: ``suite`` itself.
     """
     out = Path(out_dir).resolve()  # workers (Ray's included) do not share the driver's working directory
     out.mkdir(parents=True, exist_ok=True)
@@ -247,9 +265,7 @@ def run_suite(
         submit_ready()
     for key in waiting:  # only left when a parent is missing from the suite
         outcome.skipped[key] = "its parent is not part of the suite"
-    outcome.report = write_report(
-        suite, out, outcome.records, outcome.failed, outcome.skipped, command, started, report
-    )
+    outcome.report = _write_suite_report(report_suite or suite, out, outcome, command, started, report)
     if verbose:
         print(f"report: {outcome.report}", flush=True)
     return outcome
