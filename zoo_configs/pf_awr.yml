@@ -10,6 +10,9 @@
 #   env_kwargs   gym.make kwargs of the demo, training and evaluation envs
 # Values and the measurements behind them: benchmarks/imitation.md (issue #15: normalised inputs,
 # a 512-wide MLP trunk, lr 3e-4, batches per episode; benchmarks/zoo_configs.md is from the earlier code).
+# The field reads the policy trunk (features: policy, the class default). features: raw (the flat states) scored
+# 0.60 vs 0.57 on the mean of 10 imitation datasets, within the seeds' spread and untested online: not the
+# default yet (benchmarks/imitation/notes.md, session 20).
 
 default:
   n_timesteps: 3000
