@@ -11,7 +11,7 @@
 # Values and the measurements behind them: benchmarks/imitation.md (issue #15: normalised inputs,
 # a 512-wide MLP trunk, lr 3e-4, batches per episode; benchmarks/zoo_configs.md is from the earlier code).
 # The field reads the policy trunk (features: policy, the class default). features: raw (the flat states) scored
-# 0.60 vs 0.57 on the mean of 10 imitation datasets, within the seeds' spread and untested online: not the
+# 0.57 vs 0.54 on the mean of 14 imitation datasets, within the seeds' spread and untested online: not the
 # default yet (benchmarks/imitation/notes.md, session 20).
 
 default:
