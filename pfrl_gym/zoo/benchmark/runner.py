@@ -94,10 +94,7 @@ def _has_model(record: RunRecord) -> bool:
 
 def report_finished(suite: Suite, out_dir: str | Path, command: str, report: str | Path | None = None) -> Path:
     """Write the suite's report from its finished runs only; the missing ones are listed as not run yet."""
-    out = Path(out_dir).resolve()
-    records = finished_records(suite, out)
-    missing = {key: "not run yet" for key in suite_keys(suite) if key not in records}
-    return write_report(suite, out, records, {}, missing, command, time.time(), report)
+    return _write_suite_report(suite, Path(out_dir).resolve(), SuiteOutcome(records={}), command, time.time(), report)
 
 
 def _write_suite_report(
@@ -107,10 +104,8 @@ def _write_suite_report(
     keys = suite_keys(shown)
     records = {**finished_records(shown, out), **outcome.records}
     records = {key: records[key] for key in keys if key in records}
-    skipped = {
-        key: outcome.skipped.get(key, "not run yet") for key in keys if key not in records and key not in outcome.failed
-    }
-    failed = {key: message for key, message in outcome.failed.items() if key in set(keys)}
+    failed = {key: outcome.failed[key] for key in keys if key in outcome.failed}
+    skipped = {key: outcome.skipped.get(key, "not run yet") for key in keys if key not in records and key not in failed}
     return write_report(shown, out, records, failed, skipped, command, started, report)
 
 
