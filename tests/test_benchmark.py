@@ -198,6 +198,19 @@ def test_a_child_is_adopted_onto_a_reproduction_of_its_parent_and_not_onto_anoth
     assert "not the run it started from" in outcome.skipped[RunKey(task, "bc_grpo", 1)]
 
 
+def test_adopt_runs_finds_the_seeds_the_source_suite_does_not_list(tmp_path):
+    from pfrl_gym.zoo.benchmark.runner import adopt_runs
+
+    task = "pfrl_gym/PointReach-v0"
+    suite = Suite(name="dest", tasks=(task,), arms=("bc",), seeds=(0, 1, 2))
+    source = replace(suite, name="src", seeds=(0,))  # its seeds 1-2 were run with --seeds 3
+    src, dest = tmp_path / "src", tmp_path / "dest"
+    for seed in (0, 1, 2):
+        _write_result(src, source, RunKey(task, "bc", seed), run_path=f"/src/bc{seed}")
+    outcome = adopt_runs(suite, dest, source, src)
+    assert outcome.adopted == [RunKey(task, "bc", seed) for seed in (0, 1, 2)]
+
+
 def test_adopting_a_parent_alone_flags_the_children_it_orphans(tmp_path):
     from pfrl_gym.zoo.benchmark.runner import adopt_runs
 

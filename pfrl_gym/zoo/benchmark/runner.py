@@ -12,6 +12,7 @@ and the others still finish; the command then exits non-zero.
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -130,8 +131,9 @@ def adopt_runs(
     demonstrations, budgets and parents). A child is adopted only together with its parent, or onto a
     parent record in ``out_dir`` that is the run it started from or a reproduction of it (the same final
     success: a seeded run rerun on the same machine type), so every adopted child keeps its own start.
-    The copy carries ``suite``'s fingerprint and an ``adopted_from`` entry (source suite, folder and
-    fingerprint); its ``run_path`` still points at the source's model.
+    Every seed of ``suite`` is looked for in ``source_dir``, also seeds that ``source``'s own list lacks
+    (records a ``--seeds K`` run left there). The copy carries ``suite``'s fingerprint and an ``adopted_from``
+    entry (source suite, folder and fingerprint); its ``run_path`` still points at the source's model.
 
     :param replace: also replace a finished record of ``out_dir`` (e.g. one made on another machine,
         whose parent differs from the source's); without it such keys are left as they are.
@@ -141,7 +143,11 @@ def adopt_runs(
         raise ValueError(f"adopt_runs: the source folder is the destination ({out})")
     outcome = AdoptOutcome()
     existing = finished_records(suite, out)
-    source_records = finished_records(source, source_out)
+    # The source's runs of every seed ``suite`` asks for, not only the seeds its YAML lists: a suite run with
+    # ``--seeds K`` beyond its YAML's seeds leaves records that are runs of that suite all the same.
+    source_records = finished_records(
+        dataclasses.replace(source, seeds=tuple(sorted(set(source.seeds) | set(suite.seeds)))), source_out
+    )
     for key in suite_keys(suite):  # parents before children
         record = source_records.get(key)
         if record is None:
