@@ -87,7 +87,7 @@ def _benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     whole = load_suite(args.suite).with_overrides(budget=args.budget)
     suite = whole.with_overrides(seeds=args.seeds)
     if args.seeds is not None:  # the report keeps the suite's other seeds' finished runs
-        whole = replace(whole, seeds=tuple(sorted(set(whole.seeds) | set(suite.seeds))))
+        whole = whole.with_seeds_of(suite)
     if args.arms:
         suite = replace(suite, arms=tuple(args.arms))
     if args.tasks:

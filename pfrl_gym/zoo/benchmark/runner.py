@@ -12,7 +12,6 @@ and the others still finish; the command then exits non-zero.
 from __future__ import annotations
 
 import concurrent.futures
-import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -143,11 +142,7 @@ def adopt_runs(
         raise ValueError(f"adopt_runs: the source folder is the destination ({out})")
     outcome = AdoptOutcome()
     existing = finished_records(suite, out)
-    # The source's runs of every seed ``suite`` asks for, not only the seeds its YAML lists: a suite run with
-    # ``--seeds K`` beyond its YAML's seeds leaves records that are runs of that suite all the same.
-    source_records = finished_records(
-        dataclasses.replace(source, seeds=tuple(sorted(set(source.seeds) | set(suite.seeds)))), source_out
-    )
+    source_records = finished_records(source.with_seeds_of(suite), source_out)
     for key in suite_keys(suite):  # parents before children
         record = source_records.get(key)
         if record is None:

@@ -26,7 +26,7 @@ import hashlib
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -205,6 +205,10 @@ class Suite:
                 if config.get(key) == default:
                     config.pop(key)
         return config
+
+    def with_seeds_of(self, other: Suite) -> Suite:
+        """This suite over its own seeds and ``other``'s (sorted): the finished runs of both are its runs."""
+        return replace(self, seeds=tuple(sorted(set(self.seeds) | set(other.seeds))))
 
     def accepted_fingerprints(self, arm: str, task: str) -> frozenset[str]:
         """The fingerprints a finished record of (task, arm) may carry and still count: the current
