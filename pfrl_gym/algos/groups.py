@@ -16,6 +16,8 @@ groups differ, iterations differ, and the same iteration index reproduces the
 same starts. Counting per env id keeps every task cycling through all its
 variations in multi-task runs (``pfrl_gym/MetaWorld-*`` picks variation
 ``seed % 50``; with a global counter, ten tasks would each see only five).
+``reset`` / ``collect_episodes`` also take the groups' seeds from the caller, which is how
+PF-GRPO's start curriculum (:mod:`pfrl_gym.algos.start_curriculum`) picks them.
 
 Speed. Rollouts dominate PF-GRPO's wall time on CPU, so the per-step work
 besides ``env.step`` is array writes into preallocated buffers: observations of
@@ -315,13 +317,16 @@ class GroupRolloutEnv:
             raise ValueError(f"iteration must be a non-negative int, got {iteration!r}")
         return self.seed + int(iteration) * self._seed_counts + self._seed_ranks
 
-    def reset(self, iteration: int) -> ObservationBatch:
+    def reset(self, iteration: int, seeds: Sequence[int] | np.ndarray | None = None) -> ObservationBatch:
         """Reset every env, each group with its shared seed, and return the ``(num_envs, ...)`` batch.
 
+        :param iteration: picks the groups' seeds (:meth:`iteration_seeds`) unless ``seeds`` is given.
+        :param seeds: ``(n_groups,)`` reset seeds chosen elsewhere
+            (:class:`~pfrl_gym.algos.start_curriculum.StartCurriculum`).
         :raises ValueError: when the members of a group start from different observations
-            (the env cannot reset reproducibly).
+            (the env cannot reset reproducibly), or ``seeds`` has not one seed per group.
         """
-        self.group_seeds = self.iteration_seeds(iteration)
+        self.group_seeds = self.iteration_seeds(iteration) if seeds is None else self._given_seeds(seeds)
         self._reset_members(self.group_seeds[self.group_ids])
         self._check_group_starts()
         self.active[:] = True
@@ -329,6 +334,12 @@ class GroupRolloutEnv:
         self.env_steps[:] = 0
         self.returns[:] = 0.0
         return _copy(self._obs)
+
+    def _given_seeds(self, seeds: Sequence[int] | np.ndarray) -> np.ndarray:
+        given = np.asarray(seeds)
+        if given.shape != (self.n_groups,) or not np.issubdtype(given.dtype, np.integer) or (given < 0).any():
+            raise ValueError(f"seeds must be {self.n_groups} non-negative ints, one per group, got {seeds!r}")
+        return given.astype(np.int64)
 
     def _check_group_starts(self) -> None:
         """Bitwise equality of the members' first observations, all groups at once."""
@@ -422,6 +433,7 @@ class GroupRolloutEnv:
         clip_actions: bool = True,
         terminal_features: bool = True,
         stopper: EpisodeStopper | None = None,
+        seeds: Sequence[int] | np.ndarray | None = None,
     ) -> tuple[list[GroupEpisode], RolloutStats]:
         """Run one full episode per env (``reset(iteration)``, then step until every env is done).
 
@@ -438,9 +450,10 @@ class GroupRolloutEnv:
             observation, terminal included, as the progress advantage needs (eq. progress_advantage).
         :param stopper: ends episodes early (:class:`EpisodeStopper`); an ended episode keeps the
             success it had reached (none: its env had not ended it).
+        :param seeds: the groups' reset seeds, instead of ``iteration``'s (:meth:`reset`).
         :return: ``(episodes, stats)``: one :class:`GroupEpisode` per env, in env order.
         """
-        self.reset(iteration)
+        self.reset(iteration, seeds)
         tasks = self._member_tasks()
         stopped = np.zeros(self.num_envs, dtype=bool)
         if stopper is not None:

@@ -32,6 +32,7 @@ from pfrl_gym.algos.groups import (
 from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.pf_grpo.stall import ProgressStallStopper, check_stall_patience
 from pfrl_gym.algos.policies import ChunkedPolicy
+from pfrl_gym.algos.start_curriculum import START_SAMPLINGS, StartCurriculum
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField, advantages_from_values
 from pfrl_gym.progress.metrics import rank_correlation
@@ -376,6 +377,13 @@ class PFGRPO(IterationLearner):
         the field's judgement that it stalled saves the env steps a failure would spend until its time
         limit; it keeps its failure. ``None`` (the paper): every rollout runs until its env ends it.
         Needs the field trained (it is, whenever this is set).
+    :param start_sampling: where the groups start, one of :data:`~pfrl_gym.algos.start_curriculum.START_SAMPLINGS`:
+        ``"cycle"`` (every reset seed in turn, :meth:`~pfrl_gym.algos.groups.GroupRolloutEnv.iteration_seeds`)
+        or ``"learnability"`` (:class:`~pfrl_gym.algos.start_curriculum.StartCurriculum`: drawn from
+        ``start_pool`` seeds per env id, weighted by ``p (1 - p) + start_floor``, ``p`` the start's last
+        group success rate), so rollouts go where a group can disagree.
+    :param start_pool: the pool of starts per env id for ``"learnability"`` (Meta-World: 50, its variations).
+    :param start_floor: the weight every start keeps under ``"learnability"``.
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
         so only ``A_prog`` would move them.
@@ -437,6 +445,9 @@ class PFGRPO(IterationLearner):
         loss_aggregation: str = "chunk",
         stall_patience: int | None = None,
         skip_uniform_groups: bool = False,
+        start_sampling: str = "cycle",
+        start_pool: int | None = None,
+        start_floor: float = 0.02,
         kl_coef: float = 0.0,
         ent_coef: float = 0.0,
         temperature: float = 1.0,
@@ -497,6 +508,8 @@ class PFGRPO(IterationLearner):
         self.progress_baseline, self.progress_scaling = progress_baseline, progress_scaling
         self.progress_clip, self.loss_aggregation = progress_clip, loss_aggregation
         self.skip_uniform_groups = bool(skip_uniform_groups)
+        self.start_sampling = start_sampling
+        self.start_curriculum = _start_curriculum(start_sampling, start_pool, start_floor, seed)
         self.stall_patience = None if stall_patience is None else check_stall_patience(stall_patience)
         self.env_spec = env if not isinstance(env, GroupRolloutEnv) else None
         self.group_env: GroupRolloutEnv | None = env if isinstance(env, GroupRolloutEnv) else None
@@ -651,7 +664,7 @@ class PFGRPO(IterationLearner):
         self.policy.set_training_mode(False)
         metrics: dict[str, float] = {}
         with _timed(metrics, "rollout"):
-            episodes, stats = self.group_env.collect_episodes(self._act, self.iteration, stopper=self._stopper())
+            episodes, stats = self._collect()
         progress: list[np.ndarray] | None = None
         values: list[np.ndarray | None] | None = None
         if self.trains_field:
@@ -706,6 +719,16 @@ class PFGRPO(IterationLearner):
                 advantage += self.lambda_prog * progress[j]
             advantages.append(advantage)
         return episodes, stats, advantages, metrics
+
+    def _collect(self) -> tuple[list[GroupEpisode], RolloutStats]:
+        """The iteration's episodes, from the starts ``start_sampling`` picks (recording their outcome)."""
+        group_env, curriculum = self.group_env, self.start_curriculum
+        if curriculum is None:
+            return group_env.collect_episodes(self._act, self.iteration, stopper=self._stopper())
+        seeds = curriculum.draw(group_env.env_ids, group_env.seed)
+        episodes, stats = group_env.collect_episodes(self._act, self.iteration, stopper=self._stopper(), seeds=seeds)
+        curriculum.observe(group_env.env_ids, seeds, group_env.seed, stats.successes)
+        return episodes, stats
 
     def _update_field(self, episodes: Sequence[GroupEpisode]) -> dict[str, float]:
         """Add the rollouts to the field's buffer, then ``pf_updates_per_iteration`` steps on eq. pf_loss."""
@@ -850,6 +873,8 @@ class PFGRPO(IterationLearner):
             with _timed(metrics, "policy_update"):
                 metrics.update(self.train(episodes, advantages, stats))
             metrics.update(stats.as_dict())
+            if self.start_curriculum is not None:
+                metrics.update(self.start_curriculum.summary())
             self.num_timesteps += stats.total_env_steps
             self.iteration += 1
             callback.update_locals(locals())
@@ -932,6 +957,22 @@ def dense_reward_agreement(
     if rankings:
         metrics[f"{prefix}/failure_ranking_corr"] = float(np.mean(rankings))
     return metrics
+
+
+def _start_curriculum(
+    start_sampling: str, start_pool: int | None, start_floor: float, seed: int | None
+) -> StartCurriculum | None:
+    """The :class:`StartCurriculum` of ``start_sampling="learnability"`` (``None`` for ``"cycle"``)."""
+    if start_sampling not in START_SAMPLINGS:
+        raise ValueError(f"start_sampling must be one of {START_SAMPLINGS}, got {start_sampling!r}")
+    if start_sampling == "cycle":
+        return None
+    if start_pool is None:
+        raise ValueError(
+            "start_sampling='learnability' draws from a pool of starts: pass start_pool, the number of distinct "
+            "starts per task (50 for pfrl_gym/MetaWorld-*, its variations)"
+        )
+    return StartCurriculum(start_pool, floor=start_floor, seed=0 if seed is None else seed)
 
 
 def _statistics(prefix: str, values: Sequence[np.ndarray]) -> dict[str, float]:
