@@ -43,6 +43,10 @@
 # (benchmarks/mw-ft-dev/notes.md). From mw-ft's PF-AWR starts (seed 0; that probe had their field end 5 of 33
 # assembly successes early) PF-GRPO with it goes 0.47 -> 0.69, above the start on all 8 tasks. Not measured on MT10
 # or from competent starts.
+# Group starts cycle through the variations (start_sampling: cycle, the class default). Drawing them by learnability
+# instead (start_sampling: learnability, start_pool: 50; pfrl_gym/algos/start_curriculum.py) halved mw-ft's all-fail
+# groups (0.21 -> 0.12) but left success where it was (seed 0: PF-GRPO 0.713 -> 0.738 final, 0.678 -> 0.663 over the
+# curve; GRPO 0.673 -> 0.677; benchmarks/mw-ft-starts/notes.md): not a default.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
