@@ -106,22 +106,32 @@ def markdown(results: list[dict[str, object]], command: str, demo_variations: in
     ]
     for r in results:
         lines.append(
-            f"| {r['env'].split('MetaWorld-')[-1]} | {len(r['failed'])} | {r['failed_in_demos']} "
+            f"| {_task(r)} | {len(r['failed'])} | {r['failed_in_demos']} "
             f"| {r['distance_failed']:.2f} | {r['distance_solved']:.2f} | {r['farthest_failed']} of {r['farthest']} |"
         )
-    lines += ["", "Mean standardised start value of each varying placement coordinate, failed / solved variations:", ""]
-    for r in results:
-        dims = ", ".join(f"{name} {f:+.2f} / {s:+.2f}" for name, (f, s) in r["dims"].items())
-        lines.append(f"- {r['env'].split('MetaWorld-')[-1]}: {dims}")
-    lines += [
-        "",
-        "Share of non-demo variations whose start lies beyond the demos' span on a coordinate, failed / solved:",
-        "",
-    ]
-    for r in results:
-        shares = ", ".join(f"{name} {f:.2f} / {s:.2f}" for name, (f, s) in r["outside_demo_range"].items())
-        lines.append(f"- {r['env'].split('MetaWorld-')[-1]}: {shares}")
+    sections = (
+        (
+            "Mean standardised start value of each varying placement coordinate, failed / solved variations:",
+            "dims",
+            "+.2f",
+        ),
+        (
+            "Share of non-demo variations whose start lies beyond the demos' span on a coordinate, failed / solved:",
+            "outside_demo_range",
+            ".2f",
+        ),
+    )
+    for title, key, number in sections:
+        lines += ["", title, ""]
+        for r in results:
+            values = ", ".join(f"{name} {f:{number}} / {s:{number}}" for name, (f, s) in r[key].items())
+            lines.append(f"- {_task(r)}: {values}")
     return "\n".join(lines) + "\n"
+
+
+def _task(result: dict[str, object]) -> str:
+    """The task's short name (``box-close-v3``) in the tables."""
+    return str(result["env"]).split("MetaWorld-")[-1]
 
 
 def main() -> None:

@@ -59,7 +59,7 @@ class StartCurriculum:
 
     def weights(self, env_id: str) -> np.ndarray:
         """``(pool_size,)`` draw probabilities of ``env_id``'s starts."""
-        rates = self._rates(env_id)
+        rates, _ = self._pool(env_id)
         p = np.where(np.isnan(rates), self.prior, rates)
         weight = p * (1.0 - p) + self.floor
         return weight / weight.sum()
@@ -89,12 +89,13 @@ class StartCurriculum:
         for env_id, seed, row in zip(env_ids, np.asarray(seeds) - int(base), successes, strict=True):
             if not 0 <= seed < self.pool_size:
                 raise ValueError(f"start seed {seed + int(base)} lies outside {env_id}'s pool of {self.pool_size}")
-            self._rates(env_id)[seed] = row.mean()
-            self.visits[env_id][seed] += 1
+            rates, visits = self._pool(env_id)
+            rates[seed] = row.mean()
+            visits[seed] += 1
 
     def summary(self) -> dict[str, float]:
         """Log metrics: the share of pool starts tried, and of tried ones last seen mixed / all-fail / all-success."""
-        rates = np.concatenate([self._rates(env_id) for env_id in self.success_rates] or [np.zeros(0)])
+        rates = np.concatenate(list(self.success_rates.values()) or [np.zeros(0)])
         tried = rates[~np.isnan(rates)]
         if not tried.size:
             return {"starts/tried": 0.0}
@@ -105,8 +106,9 @@ class StartCurriculum:
             "starts/all_success": float(np.mean(tried == 1)),
         }
 
-    def _rates(self, env_id: str) -> np.ndarray:
+    def _pool(self, env_id: str) -> tuple[np.ndarray, np.ndarray]:
+        """``env_id``'s success rates and visit counts, created (untried) on first use."""
         if env_id not in self.success_rates:
             self.success_rates[env_id] = np.full(self.pool_size, np.nan)
             self.visits[env_id] = np.zeros(self.pool_size, dtype=np.int64)
-        return self.success_rates[env_id]
+        return self.success_rates[env_id], self.visits[env_id]

@@ -723,11 +723,10 @@ class PFGRPO(IterationLearner):
     def _collect(self) -> tuple[list[GroupEpisode], RolloutStats]:
         """The iteration's episodes, from the starts ``start_sampling`` picks (recording their outcome)."""
         group_env, curriculum = self.group_env, self.start_curriculum
-        if curriculum is None:
-            return group_env.collect_episodes(self._act, self.iteration, stopper=self._stopper())
-        seeds = curriculum.draw(group_env.env_ids, group_env.seed)
+        seeds = None if curriculum is None else curriculum.draw(group_env.env_ids, group_env.seed)
         episodes, stats = group_env.collect_episodes(self._act, self.iteration, stopper=self._stopper(), seeds=seeds)
-        curriculum.observe(group_env.env_ids, seeds, group_env.seed, stats.successes)
+        if curriculum is not None:
+            curriculum.observe(group_env.env_ids, seeds, group_env.seed, stats.successes)
         return episodes, stats
 
     def _update_field(self, episodes: Sequence[GroupEpisode]) -> dict[str, float]:
