@@ -7,6 +7,7 @@
 # on 100 steps past their success, and observations with goal - hand, object - hand and goal - object appended
 # (relative_positions), which put a far placement's later phases (object in hand, near the goal) inside the
 # demos' span. Seed 0, every mw-ft task; compare with mw-ft's seed-0 records.
+# Seeds 1 and 2 were added with `--seeds 3` (session 23): 3-seed results in benchmarks/mw-ft-relative/notes.md.
 description: >
   mw-ft with held demos (100 steps past success) and relative-position observations; BC, BC -> GRPO, BC -> PF-GRPO.
 tasks:
