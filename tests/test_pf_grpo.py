@@ -313,6 +313,31 @@ def test_target_kl_stops_the_epochs_early(weak_bc):
     assert guarded["train/n_updates"] < free["train/n_updates"]
 
 
+def test_log_std_learning_rate_moves_the_log_std_alone_and_survives_save_and_load(weak_bc, tmp_path):
+    episodes, stats, advantages, _ = quick_model(weak_bc).collect_and_score()
+
+    def weights(model) -> dict[str, torch.Tensor]:
+        return {name: p.detach().clone() for name, p in model.policy.named_parameters()}
+
+    moved = {}
+    for rate in (None, 0.05):
+        model = quick_model(weak_bc, learning_rate=1e-6, log_std_learning_rate=rate)
+        before = weights(model)
+        model.train(episodes, advantages, stats)
+        rates = sorted(group["lr"] for group in model.policy.optimizer.param_groups)
+        assert rates == ([1e-6] if rate is None else [1e-6, 0.05])  # the schedule leaves the own rate alone
+        change = {name: (value - before[name]).abs().max().item() for name, value in weights(model).items()}
+        moved[rate] = change.pop("head.log_std")
+        assert max(change.values()) < 1e-3  # the rest still takes steps of lr 1e-6
+    assert moved[None] < 1e-4 and moved[0.05] > 1e-2, moved
+    model.save(tmp_path / "pf_grpo.zip")
+    loaded = PFGRPO.load(tmp_path / "pf_grpo.zip", env=POINT_REACH)
+    assert loaded.log_std_learning_rate == 0.05
+    assert sorted(group["lr"] for group in loaded.policy.optimizer.param_groups) == [1e-6, 0.05]
+    with pytest.raises(ValueError, match="log_std_learning_rate must be positive"):
+        quick_model(weak_bc, log_std_learning_rate=0.0)
+
+
 def test_dual_clip_bounds_the_loss_of_a_huge_ratio_with_a_negative_advantage():
     from pfrl_gym.algos.pf_grpo import clipped_surrogate
 

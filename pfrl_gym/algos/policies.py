@@ -25,13 +25,15 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from pfrl_gym.algos.heads import LOG_STD_MAX, LOG_STD_MIN, ChunkHead, GaussianChunkHead, TokenChunkHead
 from pfrl_gym.algos.trunks import MlpTrunk, Observation, ObservationLayout, TransformerTrunk
 
-__all__ = ["ChunkedPolicy", "DEFAULT_ACTION_HEAD", "DEFAULT_LEARNING_RATE"]
+__all__ = ["ChunkedPolicy", "DEFAULT_ACTION_HEAD", "DEFAULT_LEARNING_RATE", "update_policy_learning_rate"]
 
 # Chosen by measurement (benchmarks/bench_policy_heads.py -> benchmarks/policy_heads.md): on BC from
 # 100 noisy PointReach demos the Gaussian head succeeded 1.00 (both trunks, deterministic and sampled) vs
 # 0.72-0.82 deterministic for 256-bin tokens, and was no slower per gradient step.
 DEFAULT_ACTION_HEAD = "gaussian"
 DEFAULT_LEARNING_RATE = 3e-4
+#: marks an optimiser parameter group whose learning rate the schedule does not set
+FIXED_LR_KEY = "fixed_lr"
 TRUNKS = ("transformer", "mlp")
 ACTION_HEADS = ("gaussian", "tokens")
 #: floor of the state std a normalised input is divided by: Meta-World keeps 14 of its 39 numbers
@@ -150,13 +152,35 @@ class ChunkedPolicy(BasePolicy):
         self.register_buffer("task_state_scale", th.ones(0, self.layout.state_dim))
 
         self._lr_schedule = lr_schedule
-        learning_rate = DEFAULT_LEARNING_RATE if lr_schedule is None else lr_schedule(1)
+        self.optimizer = self._make_optimizer()
+
+    def _make_optimizer(self, log_std_learning_rate: float | None = None) -> th.optim.Optimizer:
+        """The policy's optimiser; with ``log_std_learning_rate`` the Gaussian log-std in a group of its own."""
+        learning_rate = DEFAULT_LEARNING_RATE if self._lr_schedule is None else self._lr_schedule(1)
         optimizer_kwargs = dict(self.optimizer_kwargs)
         if self.optimizer_class in (th.optim.Adam, th.optim.AdamW) and "foreach" not in optimizer_kwargs:
             # the fused kernel: 4x faster than foreach on one CPU core (0.7 vs 2.8 ms per step with
             # the 4096-word embedding table), and torch would pick a per-parameter loop on CPU
             optimizer_kwargs.setdefault("fused", True)
-        self.optimizer = self.optimizer_class(self.parameters(), lr=learning_rate, **optimizer_kwargs)
+        if log_std_learning_rate is None or not isinstance(self.head, GaussianChunkHead):
+            return self.optimizer_class(self.parameters(), lr=learning_rate, **optimizer_kwargs)
+        log_std = self.head.log_std
+        groups = [
+            {"params": [p for p in self.parameters() if p is not log_std]},
+            # no weight decay: AdamW's would pull log-std toward 0, i.e. toward the data's action std
+            {"params": [log_std], "lr": log_std_learning_rate, FIXED_LR_KEY: True, "weight_decay": 0.0},
+        ]
+        return self.optimizer_class(groups, lr=learning_rate, **optimizer_kwargs)
+
+    def set_log_std_learning_rate(self, learning_rate: float | None) -> None:
+        """Give the Gaussian log-std a learning rate of its own (``None``: the policy's; a no-op for tokens).
+
+        Rebuilds the optimiser, so call it before the first step (its moments start afresh).
+        :func:`update_policy_learning_rate` then leaves that group's rate alone when the schedule moves.
+        """
+        if learning_rate is not None and not learning_rate > 0:
+            raise ValueError(f"log_std_learning_rate must be positive (or None), got {learning_rate!r}")
+        self.optimizer = self._make_optimizer(learning_rate)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -344,3 +368,14 @@ class ChunkedPolicy(BasePolicy):
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         return self.forward(observation, deterministic=deterministic)[0]
+
+
+def update_policy_learning_rate(optimizer: th.optim.Optimizer, learning_rate: float) -> None:
+    """Set ``learning_rate`` on every parameter group but those with a rate of their own.
+
+    SB3's ``update_learning_rate`` with one exception: a group marked by
+    :meth:`ChunkedPolicy.set_log_std_learning_rate` keeps its rate.
+    """
+    for group in optimizer.param_groups:
+        if not group.get(FIXED_LR_KEY, False):
+            group["lr"] = learning_rate

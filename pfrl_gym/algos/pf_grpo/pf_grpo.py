@@ -13,7 +13,6 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
-from stable_baselines3.common.utils import update_learning_rate
 
 from pfrl_gym.algos.common import (
     RawFeatures,
@@ -31,7 +30,7 @@ from pfrl_gym.algos.groups import (
 )
 from pfrl_gym.algos.iterations import IterationLearner
 from pfrl_gym.algos.pf_grpo.stall import ProgressStallStopper, check_stall_patience
-from pfrl_gym.algos.policies import ChunkedPolicy
+from pfrl_gym.algos.policies import ChunkedPolicy, update_policy_learning_rate
 from pfrl_gym.algos.start_curriculum import START_SAMPLINGS, StartCurriculum
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
 from pfrl_gym.progress import ProgressField, advantages_from_values
@@ -340,6 +339,11 @@ class PFGRPO(IterationLearner):
     :param lambda_prog: weight of ``A_prog`` (1.0; 0 is plain GRPO).
     :param use_grpo_advantage: include ``A_GRPO`` (False: "A_prog only").
     :param learning_rate: policy learning rate (or schedule).
+    :param log_std_learning_rate: a constant learning rate of its own for the Gaussian head's
+        state-independent log-std (``None``: ``learning_rate``). At the zoo's online rate (2e-5) and
+        about 1,200 updates a run the log-std can move by about 0.02, so the rollouts' spread stays
+        where BC calibrated it; a larger rate here lets the update sharpen (or widen) exploration
+        without also speeding up the mean's steps.
     :param n_epochs: passes over each iteration's decision steps.
     :param batch_size: minibatch size of the policy update.
     :param clip_range_low: ``epsilon_low`` (ratio floor ``1 - epsilon_low``).
@@ -425,6 +429,7 @@ class PFGRPO(IterationLearner):
         lambda_prog: float = 1.0,
         use_grpo_advantage: bool = True,
         learning_rate: float | Schedule = 1e-4,
+        log_std_learning_rate: float | None = None,
         n_epochs: int = 4,
         batch_size: int = 256,
         clip_range_low: float = 0.2,
@@ -518,6 +523,7 @@ class PFGRPO(IterationLearner):
         self.n_workers = _n_workers_setting(n_workers)
         self.lambda_prog, self.use_grpo_advantage = float(lambda_prog), use_grpo_advantage
         self.n_epochs, self.batch_size = n_epochs, batch_size
+        self.log_std_learning_rate = None if log_std_learning_rate is None else float(log_std_learning_rate)
         self.clip_range_low, self.clip_range_high = clip_range_low, clip_range_high
         self.max_grad_norm, self.kl_coef, self.ent_coef = max_grad_norm, kl_coef, ent_coef
         self.temperature = temperature
@@ -570,6 +576,8 @@ class PFGRPO(IterationLearner):
         self.policy = self.policy_class(
             self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
         ).to(self.device)
+        if self.log_std_learning_rate is not None:
+            self.policy.set_log_std_learning_rate(self.log_std_learning_rate)
         if self.progress_field is None:
             self.progress_field = make_field(
                 self.features,
@@ -778,7 +786,7 @@ class PFGRPO(IterationLearner):
         epochs early, ``sample_weights`` sets the aggregation and skips uniform groups.
         """
         self.policy.set_training_mode(True)
-        update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
+        update_policy_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
         device = self.device
         weights_np = self.sample_weights(episodes, stats)
         kept = np.flatnonzero(weights_np > 0)
