@@ -57,6 +57,31 @@ def test_bad_suites_are_refused_with_the_fix(tmp_path):
         load_suite(path)
     path.write_text("tasks: [pfrl_gym/PointReach-v0]\nseeds: [3, 4]\n")
     assert load_suite(path).seeds == (3, 4) and load_suite(path).name == "mine"
+    # the suite collects the demos every arm learns from: an arm's own demo keys would be ignored
+    with pytest.raises(ZooError, match="hyperparams of bc set demo_steps_after_success.*suite's demos"):
+        Suite(name="s", tasks=("pfrl_gym/PointReach-v0",), hyperparams={"bc": {"demo_steps_after_success": 100}})
+    with pytest.raises(ZooError, match="demo_steps_after_success must be an int >= 0"):
+        Suite(name="s", tasks=("pfrl_gym/PointReach-v0",), demo_steps_after_success=-1)
+
+
+def test_the_demo_hold_is_a_suite_key_that_reaches_the_demos_and_the_fingerprint(tmp_path):
+    from pfrl_gym.data.demos import dataset_summary, load_demos
+    from pfrl_gym.zoo.benchmark.runner import collect_suite_demos
+    from pfrl_gym.zoo.benchmark.runs import demos_dir
+
+    # Meta-World: its envs keep running past a success when asked (PointReach's do not)
+    suite = replace(load_suite("smoke"), tasks=("pfrl_gym/MetaWorld-reach-v3",), demos=2, demo_noise=0.0)
+    held = replace(suite, demo_steps_after_success=7)
+    task = suite.tasks[0]
+    assert held.fingerprint("bc", task) != suite.fingerprint("bc", task)
+    assert replace(suite, demo_steps_after_success=0).fingerprint("bc", task) == suite.fingerprint("bc", task)
+    collect_suite_demos(suite, tmp_path / "plain", verbose=0)
+    collect_suite_demos(held, tmp_path / "held", verbose=0)
+    plain_demos = load_demos(demos_dir(tmp_path / "plain", task))
+    held_demos = load_demos(demos_dir(tmp_path / "held", task))
+    assert dataset_summary(demos_dir(tmp_path / "held", task))["steps_after_success"] == 7
+    assert all(p.success and h.success for p, h in zip(plain_demos, held_demos, strict=True))
+    assert [len(h.actions) for h in held_demos] == [len(p.actions) + 7 for p in plain_demos]
 
 
 def test_fingerprints_change_with_what_a_run_depends_on():

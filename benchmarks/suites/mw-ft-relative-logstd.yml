@@ -29,5 +29,4 @@ offline_steps: 3000
 online_steps: 320000
 curve_points: 6
 hyperparams:
-  bc: {demo_steps_after_success: 100}
   bc_pf_grpo: {log_std_learning_rate: 0.0003}

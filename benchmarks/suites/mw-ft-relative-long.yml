@@ -5,6 +5,8 @@
 # three end at 0.94-1.00 under both arms). Seed 1 first, chosen before running: its 320k gap (+0.037) is the smallest
 # of the three, so the longer budget is not tried on the seed most favourable to PF-GRPO; seed 2 (+0.070) was added
 # after seed 1's result, as its replication. Seed 0 (+0.123) is not run.
+# CORRECTION (session 24): as in mw-ft-relative.yml, the demos are not held past success (the arm key that was
+# meant to hold them was ignored by the suite's own demo collection and has been removed; records restamped).
 description: >
   mw-ft-relative at 640k online env steps on its five unfinished tasks; BC, BC -> GRPO, BC -> PF-GRPO.
 tasks:
@@ -21,5 +23,3 @@ env_kwargs: {relative_positions: true}
 offline_steps: 3000
 online_steps: 640000
 curve_points: 8
-hyperparams:
-  bc: {demo_steps_after_success: 100}  # the demos BC collects (and leaves in its field's buffer for the online arms)

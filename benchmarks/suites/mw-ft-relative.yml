@@ -8,8 +8,15 @@
 # (relative_positions), which put a far placement's later phases (object in hand, near the goal) inside the
 # demos' span. Seed 0, every mw-ft task; compare with mw-ft's seed-0 records.
 # Seeds 1 and 2 were added with `--seeds 3` (session 23): 3-seed results in benchmarks/mw-ft-relative/notes.md.
+# CORRECTION (session 24): the demos of every run here were NOT held past success. The file set
+# `hyperparams: bc: {demo_steps_after_success: 100}`, but a suite collects its demos itself (once per task, for
+# every arm) and that key only applies when `pfrl-zoo train` collects its own, so it was ignored (the demos end at
+# their success: basketball's 9 successes are 83-125 steps long). What this suite measured is relative-position
+# observations alone. The key was removed (suites now refuse demo keys in an arm's hyperparams, and hold demos with
+# the suite key demo_steps_after_success); the records were restamped with the fingerprint of this file, which
+# describes the same runs (benchmarks/mw-ft-relative/notes.md).
 description: >
-  mw-ft with held demos (100 steps past success) and relative-position observations; BC, BC -> GRPO, BC -> PF-GRPO.
+  mw-ft with relative-position observations (demos not held past success); BC, BC -> GRPO, BC -> PF-GRPO.
 tasks:
   - pfrl_gym/MetaWorld-box-close-v3
   - pfrl_gym/MetaWorld-hand-insert-v3
@@ -27,5 +34,3 @@ env_kwargs: {relative_positions: true}
 offline_steps: 3000
 online_steps: 320000
 curve_points: 6
-hyperparams:
-  bc: {demo_steps_after_success: 100}  # the demos BC collects (and leaves in its field's buffer for the online arms)

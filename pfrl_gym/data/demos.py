@@ -497,7 +497,8 @@ def load_demos(
 def dataset_summary(dataset: DatasetRef) -> dict[str, Any]:
     """Counts and provenance of a dataset, read from its metadata only (no observations are loaded).
 
-    :return: ``dataset_id, path, env_id, tasks, expert, noise, episodes, steps, successes, success_rate``
+    :return: ``dataset_id, path, env_id, tasks, expert, noise, steps_after_success, episodes, steps, successes,
+        success_rate``
         and ``task_success``: ``{task: (episodes, successes)}`` in order of first appearance.
     """
     opened = _open(dataset)
@@ -514,6 +515,7 @@ def dataset_summary(dataset: DatasetRef) -> dict[str, Any]:
         "tasks": sorted({str(metadata["task"]) for metadata in opened.episode_metadata}),
         "expert": opened.pfrl_metadata.get("expert"),
         "noise": opened.pfrl_metadata.get("noise"),
+        "steps_after_success": int(opened.pfrl_metadata.get("steps_after_success", 0)),
         "episodes": episodes,
         "steps": int(opened.metadata["total_steps"]),
         "successes": successes,

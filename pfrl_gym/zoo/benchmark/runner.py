@@ -48,14 +48,19 @@ class SuiteOutcome:
 
 
 def collect_suite_demos(suite: Suite, out_dir: Path, verbose: int = 1) -> None:
-    """Each task's ``demos`` scripted-expert episodes at ``demo_noise`` (once; reused while they match)."""
+    """Each task's ``demos`` scripted-expert episodes at ``demo_noise``, recorded ``demo_steps_after_success``
+    steps past their success (once; reused while they match)."""
     from pfrl_gym.data.demos import collect_demos, dataset_summary
 
     for task in suite.tasks:
         path = demos_dir(out_dir, task)
         if path.exists():
             summary = dataset_summary(path)
-            if summary["episodes"] == suite.demos and summary["noise"] == suite.noise_for(task):
+            if (summary["episodes"], summary["noise"], summary["steps_after_success"]) == (
+                suite.demos,
+                suite.noise_for(task),
+                suite.demo_steps_after_success,
+            ):
                 continue
         if verbose:
             print(f"collecting {suite.demos} expert demos of {task} (noise {suite.noise_for(task):g})", flush=True)
@@ -66,6 +71,7 @@ def collect_suite_demos(suite: Suite, out_dir: Path, verbose: int = 1) -> None:
             seed=1000,
             path=path.resolve(),
             env_kwargs=dict(suite.env_kwargs),
+            steps_after_success=suite.demo_steps_after_success,
             overwrite=True,
         )
 

@@ -41,6 +41,8 @@ SUITES_FILE = "benchmarks.yml"
 #: run config fields added after benchmark records were first fingerprinted, with their defaults: a
 #: record made before one existed carries the hash without it (Suite.accepted_fingerprints)
 FIELDS_ADDED_LATER: dict[str, Any] = {"demo_steps_after_success": 0}
+#: zoo keys that collect a run's own demonstrations: a suite's runs learn from the suite's instead
+DEMO_COLLECTION_KEYS = ("n_demos", "demo_noise", "demo_steps_after_success")
 
 Stage = Literal["offline", "online", "reference", "progress"]
 
@@ -100,6 +102,10 @@ class Suite:
         cycle through its tasks, so 100 demos of MT10 are 10 per task).
     :param demo_noise: their action-noise std (failures are wanted), or ``{task: std}`` where the
         experts' tolerance differs (ALOHA insertion fails every time at 0.2, transfer-cube rarely at 0.3).
+    :param demo_steps_after_success: expert steps recorded past each demo's first success (0: the
+        episode ends there). The suite collects the demonstrations once per task and every arm learns
+        from them, so this, ``demos`` and ``demo_noise`` are suite keys: an arm's ``hyperparams`` may
+        not set the zoo's demo-collection keys, which its runs would ignore.
     :param offline_steps: gradient steps of the offline arms.
     :param online_steps: env steps of the online arms and ``ppo_dense``.
     :param eval_episodes: evaluation episodes (``None``: each Meta-World variation once, 20 otherwise).
@@ -119,6 +125,7 @@ class Suite:
     arms: tuple[str, ...] = tuple(ARMS)
     demos: int = 10
     demo_noise: float | Mapping[str, float] = 0.3
+    demo_steps_after_success: int = 0
     offline_steps: int = 3000
     online_steps: int = 100_000
     eval_episodes: int | None = None
@@ -152,6 +159,16 @@ class Suite:
         bad_overrides = [arm for arm in self.hyperparams if arm not in ARMS]
         if bad_overrides:
             raise ZooError(f"suite {self.name!r}: hyperparams for unknown arm(s) {bad_overrides}")
+        for arm, overrides in self.hyperparams.items():
+            if ignored := sorted(set(overrides) & set(DEMO_COLLECTION_KEYS)):
+                raise ZooError(
+                    f"suite {self.name!r}: hyperparams of {arm} set {', '.join(ignored)}, but every arm learns from "
+                    "the demonstrations the suite collects once per task, so its runs would ignore them; set the "
+                    "suite's demos / demo_noise / demo_steps_after_success instead"
+                )
+        hold = self.demo_steps_after_success
+        if isinstance(hold, bool) or not isinstance(hold, int) or hold < 0:
+            raise ZooError(f"suite {self.name!r}: demo_steps_after_success must be an int >= 0, got {hold!r}")
         if not 0.0 < float(self.reach_level) <= 1.0:
             raise ZooError(f"suite {self.name!r}: reach_level is a success rate in (0, 1], got {self.reach_level}")
         for key in ("demos", "offline_steps", "online_steps", "curve_points"):
@@ -241,7 +258,8 @@ class Suite:
         relevant = {
             "task": task,
             "arm": arm,
-            "demos": [self.demos, self.noise_for(task)],
+            # the hold only when set, so the records made before the key existed keep their hashes
+            "demos": [self.demos, self.noise_for(task), *([hold] if (hold := self.demo_steps_after_success) else [])],
             "steps": self.offline_steps if ARMS[arm].stage == "offline" else self.online_steps,
             "offline_steps": self.offline_steps,
             "eval": [self.eval_episodes, self.curve_points],
