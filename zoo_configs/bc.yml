@@ -36,8 +36,9 @@ pfrl_gym/PointReach-v0:
 
 # every Meta-World task (a pattern: an entry for an exact id, like MT10 below, wins over it)
 # Opt-in, not yet the default: demo_steps_after_success: 100 with env_kwargs {relative_positions: true} (on this
-# run and every run of its chain). On mw-ft's 8 tasks, 3 seeds: BC 0.459 -> 0.550, then GRPO 0.642 -> 0.667 and
-# PF-GRPO 0.685 -> 0.744 (benchmarks/mw-ft-relative/notes.md); mw-dev BC 0.34 -> 0.49 (benchmarks/imitation.md).
+# run and every run of its chain). mw-dev BC 0.34 -> 0.49 with both (benchmarks/imitation.md). With relative
+# positions alone (mw-ft-relative's demos were not held, its suite-file key was ignored), on mw-ft's 8 tasks, 3 seeds:
+# BC 0.459 -> 0.550, GRPO 0.642 -> 0.667, PF-GRPO 0.685 -> 0.744 (benchmarks/mw-ft-relative/notes.md).
 # Making it the default reruns every Meta-World record in benchmarks/ and mw-ft's task selection.
 "pfrl_gym/MetaWorld-*-v3": &metaworld
   n_timesteps: 3000      # the PF-AWR budget, for the comparison (benchmarks/imitation.md)
