@@ -102,6 +102,11 @@ LIBRARY_ARMS: dict[str, tuple[str, dict]] = {
 MW_DEV = ("assembly", "shelf-place", "pick-place-wall", "peg-insert-side")
 
 
+def data_suffix(steps_after_success: int, relative_positions: bool) -> str:
+    """``""`` for plain demos, ``"_hold<N>"`` / ``"_rel"`` for the opt-in Meta-World imitation data."""
+    return (f"_hold{steps_after_success}" if steps_after_success else "") + ("_rel" if relative_positions else "")
+
+
 @dataclass(frozen=True)
 class Dataset:
     """One group's demonstrations of one env id."""
@@ -116,10 +121,8 @@ class Dataset:
 
     @property
     def key(self) -> str:
-        extras = (f"_hold{self.steps_after_success}" if self.steps_after_success else "") + (
-            "_rel" if self.relative_positions else ""
-        )
-        return f"{self.env_id.replace('/', '-')}_{self.demos}x{self.noise}{extras}"
+        suffix = data_suffix(self.steps_after_success, self.relative_positions)
+        return f"{self.env_id.replace('/', '-')}_{self.demos}x{self.noise}{suffix}"
 
     @property
     def env_kwargs(self) -> dict:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import BENCHMARK_DIR, write_report  # noqa: E402
-from bench_imitation import Dataset, collect, run_library_arm  # noqa: E402
+from bench_imitation import Dataset, collect, data_suffix, run_library_arm  # noqa: E402
 
 #: kept out of every suite and config on purpose: they are used for independent checks
 HELD_OUT_TASKS = ("coffee-push", "disassemble", "stick-pull", "bin-picking")
@@ -46,11 +46,6 @@ def candidate_tasks() -> list[str]:
 def selection_dataset(task: str, demos: int, noise: float, hold: int = 0, relative: bool = False) -> Dataset:
     """The demonstrations a task's selection record is measured on."""
     return Dataset("mw-ft-selection", f"pfrl_gym/MetaWorld-{task}-v3", demos, noise, None, hold, relative)
-
-
-def data_suffix(hold: int, relative: bool) -> str:
-    """``""`` for mw-ft's data, ``"_hold<N>"`` / ``"_rel"`` for the opt-in imitation data."""
-    return (f"_hold{hold}" if hold else "") + ("_rel" if relative else "")
 
 
 def record_path(task: str, demos: int, noise: float, hold: int = 0, relative: bool = False) -> Path:

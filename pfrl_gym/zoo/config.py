@@ -56,6 +56,8 @@ ZOO_KEYS: dict[str, str] = {
     "demo_noise": "std of the expert's Gaussian action noise for those demos",
     "demo_steps_after_success": "expert steps recorded past each demo's first success (the expert holding the goal)",
 }
+#: the zoo keys with which a run collects its own demonstrations (ignored when it is given a dataset)
+DEMO_COLLECTION_KEYS = ("n_demos", "demo_noise", "demo_steps_after_success")
 
 # set by the command line, never by a config
 _RESERVED = ("self", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model")
@@ -174,7 +176,7 @@ def _allowed_zoo_keys(spec: AlgoSpec) -> list[str]:
         # online algorithms count progress and log-probs in whole executed chunks
         keys += ["execute_steps", "temporal_ensemble"]
     if spec.takes_dataset:
-        keys += ["n_demos", "demo_noise", "demo_steps_after_success"]
+        keys += list(DEMO_COLLECTION_KEYS)
     return keys
 
 

@@ -32,7 +32,7 @@ from typing import Any, Literal
 
 import yaml
 
-from pfrl_gym.zoo.config import config_dir
+from pfrl_gym.zoo.config import DEMO_COLLECTION_KEYS, config_dir
 from pfrl_gym.zoo.errors import ZooError
 
 __all__ = ["ARMS", "Arm", "FIELDS_ADDED_LATER", "Suite", "SUITES_FILE", "list_suites", "load_suite"]
@@ -41,8 +41,6 @@ SUITES_FILE = "benchmarks.yml"
 #: run config fields added after benchmark records were first fingerprinted, with their defaults: a
 #: record made before one existed carries the hash without it (Suite.accepted_fingerprints)
 FIELDS_ADDED_LATER: dict[str, Any] = {"demo_steps_after_success": 0}
-#: zoo keys that collect a run's own demonstrations: a suite's runs learn from the suite's instead
-DEMO_COLLECTION_KEYS = ("n_demos", "demo_noise", "demo_steps_after_success")
 
 Stage = Literal["offline", "online", "reference", "progress"]
 
@@ -160,6 +158,7 @@ class Suite:
         if bad_overrides:
             raise ZooError(f"suite {self.name!r}: hyperparams for unknown arm(s) {bad_overrides}")
         for arm, overrides in self.hyperparams.items():
+            # a suite's runs learn from the suite's demonstrations, never their own
             if ignored := sorted(set(overrides) & set(DEMO_COLLECTION_KEYS)):
                 raise ZooError(
                     f"suite {self.name!r}: hyperparams of {arm} set {', '.join(ignored)}, but every arm learns from "
@@ -255,11 +254,13 @@ class Suite:
 
     def _hash(self, arm: str, task: str, legacy: bool, as_written: bool) -> str:
         parent = ARMS[arm].parent
+        demos: list[Any] = [self.demos, self.noise_for(task)]
+        if self.demo_steps_after_success:  # only when set, so records made before the key existed keep their hashes
+            demos.append(self.demo_steps_after_success)
         relevant = {
             "task": task,
             "arm": arm,
-            # the hold only when set, so the records made before the key existed keep their hashes
-            "demos": [self.demos, self.noise_for(task), *([hold] if (hold := self.demo_steps_after_success) else [])],
+            "demos": demos,
             "steps": self.offline_steps if ARMS[arm].stage == "offline" else self.online_steps,
             "offline_steps": self.offline_steps,
             "eval": [self.eval_episodes, self.curve_points],
