@@ -82,6 +82,12 @@ def test_the_demo_hold_is_a_suite_key_that_reaches_the_demos_and_the_fingerprint
     assert dataset_summary(demos_dir(tmp_path / "held", task))["steps_after_success"] == 7
     assert all(p.success and h.success for p, h in zip(plain_demos, held_demos, strict=True))
     assert [len(h.actions) for h in held_demos] == [len(p.actions) + 7 for p in plain_demos]
+    # demos of other env keywords are not reused: relative positions lengthen every observation
+    relative = replace(suite, env_kwargs={"relative_positions": True})
+    collect_suite_demos(relative, tmp_path / "plain", verbose=0)
+    assert dataset_summary(demos_dir(tmp_path / "plain", task))["env_kwargs"] == {"relative_positions": True}
+    relative_demos = load_demos(demos_dir(tmp_path / "plain", task))
+    assert relative_demos[0].observations.shape[1] > plain_demos[0].observations.shape[1]
 
 
 def test_fingerprints_change_with_what_a_run_depends_on():

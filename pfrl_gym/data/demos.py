@@ -334,6 +334,7 @@ def collect_demos(
                 "num_episodes": n_episodes,
                 "num_successes": num_successes,
                 "steps_after_success": int(steps_after_success),
+                "env_kwargs": dict(env_kwargs or {}),
             },
         }
         if path is None:
@@ -497,9 +498,10 @@ def load_demos(
 def dataset_summary(dataset: DatasetRef) -> dict[str, Any]:
     """Counts and provenance of a dataset, read from its metadata only (no observations are loaded).
 
-    :return: ``dataset_id, path, env_id, tasks, expert, noise, steps_after_success, episodes, steps, successes,
-        success_rate``
-        and ``task_success``: ``{task: (episodes, successes)}`` in order of first appearance.
+    :return: ``dataset_id, path, env_id, env_kwargs, tasks, expert, noise, steps_after_success, episodes, steps,
+        successes, success_rate`` and ``task_success``: ``{task: (episodes, successes)}`` in order of first
+        appearance. ``env_kwargs`` (the ``gym.make`` keywords of the collection) is ``None`` for datasets written
+        before it was recorded.
     """
     opened = _open(dataset)
     successes = sum(bool(metadata["success"]) for metadata in opened.episode_metadata)
@@ -512,6 +514,7 @@ def dataset_summary(dataset: DatasetRef) -> dict[str, Any]:
         "dataset_id": opened.metadata.get("dataset_id"),
         "path": str(opened.data_dir.parent),
         "env_id": opened.env_id,
+        "env_kwargs": opened.pfrl_metadata.get("env_kwargs"),
         "tasks": sorted({str(metadata["task"]) for metadata in opened.episode_metadata}),
         "expert": opened.pfrl_metadata.get("expert"),
         "noise": opened.pfrl_metadata.get("noise"),

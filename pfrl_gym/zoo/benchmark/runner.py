@@ -49,14 +49,16 @@ class SuiteOutcome:
 
 def collect_suite_demos(suite: Suite, out_dir: Path, verbose: int = 1) -> None:
     """Each task's ``demos`` scripted-expert episodes at ``demo_noise``, recorded ``demo_steps_after_success``
-    steps past their success (once; reused while they match)."""
+    steps past their success in envs made with the suite's ``env_kwargs`` (once; reused while all of these match)."""
     from pfrl_gym.data.demos import collect_demos, dataset_summary
 
     for task in suite.tasks:
         path = demos_dir(out_dir, task)
         if path.exists():
             summary = dataset_summary(path)
-            if (summary["episodes"], summary["noise"], summary["steps_after_success"]) == (
+            # datasets written before the env keywords were recorded (None) are trusted on the rest
+            same_env = summary["env_kwargs"] is None or summary["env_kwargs"] == dict(suite.env_kwargs)
+            if same_env and (summary["episodes"], summary["noise"], summary["steps_after_success"]) == (
                 suite.demos,
                 suite.noise_for(task),
                 suite.demo_steps_after_success,
