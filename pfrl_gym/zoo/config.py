@@ -33,11 +33,13 @@ from pfrl_gym.zoo.errors import ZooError
 
 __all__ = [
     "CONFIG_DIR_VARIABLE",
+    "DEMO_COLLECTION_KEYS",
     "RunConfig",
     "ZOO_KEYS",
     "config_dir",
     "config_entry_key",
     "constructor_keys",
+    "is_count",
     "model_kwargs",
     "resolve_config",
 ]
@@ -255,6 +257,11 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def is_count(value: Any) -> bool:
+    """Whether ``value`` is an int >= 0 (a bool is not: YAML's ``yes`` must not pass as 1)."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
 def _positive_int(value: Any, name: str, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value) or value < 1:
         raise ZooError(f"{name} must be a positive integer ({where}), got {value!r}")
@@ -310,7 +317,7 @@ def resolve_config(
     n_demos = entry.pop("n_demos", None)
     demo_noise = float(entry.pop("demo_noise", 0.0))
     steps_after_success = entry.pop("demo_steps_after_success", 0)
-    if isinstance(steps_after_success, bool) or not isinstance(steps_after_success, int) or steps_after_success < 0:
+    if not is_count(steps_after_success):
         raise ZooError(f"demo_steps_after_success ({where}) must be an int >= 0, got {steps_after_success!r}")
     return RunConfig(
         hyperparams=_plain(entry),

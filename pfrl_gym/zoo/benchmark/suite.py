@@ -32,7 +32,7 @@ from typing import Any, Literal
 
 import yaml
 
-from pfrl_gym.zoo.config import DEMO_COLLECTION_KEYS, config_dir
+from pfrl_gym.zoo.config import DEMO_COLLECTION_KEYS, config_dir, is_count
 from pfrl_gym.zoo.errors import ZooError
 
 __all__ = ["ARMS", "Arm", "FIELDS_ADDED_LATER", "Suite", "SUITES_FILE", "list_suites", "load_suite"]
@@ -165,9 +165,11 @@ class Suite:
                     "the demonstrations the suite collects once per task, so its runs would ignore them; set the "
                     "suite's demos / demo_noise / demo_steps_after_success instead"
                 )
-        hold = self.demo_steps_after_success
-        if isinstance(hold, bool) or not isinstance(hold, int) or hold < 0:
-            raise ZooError(f"suite {self.name!r}: demo_steps_after_success must be an int >= 0, got {hold!r}")
+        if not is_count(self.demo_steps_after_success):
+            raise ZooError(
+                f"suite {self.name!r}: demo_steps_after_success must be an int >= 0, "
+                f"got {self.demo_steps_after_success!r}"
+            )
         if not 0.0 < float(self.reach_level) <= 1.0:
             raise ZooError(f"suite {self.name!r}: reach_level is a success rate in (0, 1], got {self.reach_level}")
         for key in ("demos", "offline_steps", "online_steps", "curve_points"):
