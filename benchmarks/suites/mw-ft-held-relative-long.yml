@@ -1,0 +1,27 @@
+# Issue #16: mw-ft-held-relative (demos held 100 steps past success, relative-position observations, the 8 tasks
+# selected with exactly these data) at twice the online budget, 640k env steps and 8 curve points. On
+# mw-ft-relative-long the doubled budget grew PF-GRPO's lead over GRPO from +0.03 to +0.12 (seed 1) on the tasks
+# neither arm finished; this asks whether the same holds from the held + relative starts, where both arms already
+# climb higher at 320k. All 8 tasks are run so the suite's mean is the #16 figure. Seed 0 first, chosen before
+# running: its 320k gap (+0.045) is the smallest of the three seeds, so the longer budget is not tried on the seed
+# most favourable to PF-GRPO.
+description: >
+  mw-ft-held-relative at 640k online env steps on its 8 tasks; BC, BC -> GRPO, BC -> PF-GRPO.
+tasks:
+  - pfrl_gym/MetaWorld-assembly-v3
+  - pfrl_gym/MetaWorld-basketball-v3
+  - pfrl_gym/MetaWorld-box-close-v3
+  - pfrl_gym/MetaWorld-hand-insert-v3
+  - pfrl_gym/MetaWorld-pick-out-of-hole-v3
+  - pfrl_gym/MetaWorld-pick-place-wall-v3
+  - pfrl_gym/MetaWorld-push-v3
+  - pfrl_gym/MetaWorld-shelf-place-v3
+seeds: [0]
+arms: [bc, bc_grpo, bc_pf_grpo]
+demos: 10
+demo_noise: 0.3
+demo_steps_after_success: 100
+env_kwargs: {relative_positions: true}
+offline_steps: 3000
+online_steps: 640000
+curve_points: 8
