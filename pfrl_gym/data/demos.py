@@ -43,7 +43,7 @@ from minari.storage.datasets_root_dir import get_dataset_path
 from pfrl_gym.data.trajectory import Trajectory, check_finite
 from pfrl_gym.envs.experts import NoisyExpert, ScriptedExpert, make_expert
 
-__all__ = ["collect_demos", "load_demos", "dataset_summary", "default_dataset_id"]
+__all__ = ["collect_demos", "load_demos", "dataset_summary", "default_dataset_id", "is_count"]
 
 DATA_FORMAT = "hdf5"
 METADATA_KEY = "pfrl_gym"
@@ -53,6 +53,11 @@ _EPISODE_KEYS = frozenset({"seed", "task", "success"})
 _READ_ERRORS = (OSError, KeyError, ValueError, TypeError, AssertionError, IndexError)
 
 DatasetRef = str | os.PathLike
+
+
+def is_count(value: Any) -> bool:
+    """Whether ``value`` is an int >= 0 (a bool is not: YAML's ``yes`` must not pass as 1)."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
 def default_dataset_id(env_id: str, noise: float = 0.0) -> str:
@@ -278,7 +283,7 @@ def collect_demos(
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     if noise < 0:
         raise ValueError(f"noise must be >= 0, got {noise}")
-    if isinstance(steps_after_success, bool) or not isinstance(steps_after_success, int) or steps_after_success < 0:
+    if not is_count(steps_after_success):
         raise ValueError(f"steps_after_success must be a non-negative int, got {steps_after_success!r}")
     dataset_id = dataset_id or default_dataset_id(env_id, noise)
     if not DATASET_ID_RE.fullmatch(dataset_id):

@@ -28,6 +28,7 @@ import yaml
 from rl_zoo3.utils import SimpleLinearSchedule
 from stable_baselines3.common.utils import ConstantSchedule
 
+from pfrl_gym.data.demos import is_count
 from pfrl_gym.zoo.algos import AlgoSpec
 from pfrl_gym.zoo.errors import ZooError
 
@@ -39,7 +40,6 @@ __all__ = [
     "config_dir",
     "config_entry_key",
     "constructor_keys",
-    "is_count",
     "model_kwargs",
     "resolve_config",
 ]
@@ -255,11 +255,6 @@ def _plain(value: Any) -> Any:
     if isinstance(value, dict):
         return {key: _plain(item) for key, item in value.items()}
     return value
-
-
-def is_count(value: Any) -> bool:
-    """Whether ``value`` is an int >= 0 (a bool is not: YAML's ``yes`` must not pass as 1)."""
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
 def _positive_int(value: Any, name: str, where: str) -> int:

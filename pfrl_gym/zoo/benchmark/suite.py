@@ -32,7 +32,8 @@ from typing import Any, Literal
 
 import yaml
 
-from pfrl_gym.zoo.config import DEMO_COLLECTION_KEYS, config_dir, is_count
+from pfrl_gym.data.demos import is_count
+from pfrl_gym.zoo.config import DEMO_COLLECTION_KEYS, config_dir
 from pfrl_gym.zoo.errors import ZooError
 
 __all__ = ["ARMS", "Arm", "FIELDS_ADDED_LATER", "Suite", "SUITES_FILE", "list_suites", "load_suite"]
