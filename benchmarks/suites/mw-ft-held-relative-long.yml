@@ -6,7 +6,8 @@
 # running: its 320k gap (+0.045) is the smallest of the three seeds, so the longer budget is not tried on the seed
 # most favourable to PF-GRPO. Seed 1 (added after seed 0's result) was run on the 5 tasks neither arm brought to
 # 0.95 on seed 0 (assembly, basketball, pick-out-of-hole, pick-place-wall, shelf-place), for lack of time; its
-# box-close, hand-insert and push runs are not run.
+# box-close, hand-insert and push runs were added next session, together with seed 2 on all 8 tasks (seed 1's
+# three remaining tasks first, then seed 2), so the suite's mean covers 3 seeds.
 description: >
   mw-ft-held-relative at 640k online env steps on its 8 tasks; BC, BC -> GRPO, BC -> PF-GRPO.
 tasks:
@@ -18,7 +19,7 @@ tasks:
   - pfrl_gym/MetaWorld-pick-place-wall-v3
   - pfrl_gym/MetaWorld-push-v3
   - pfrl_gym/MetaWorld-shelf-place-v3
-seeds: [0, 1]
+seeds: [0, 1, 2]
 arms: [bc, bc_grpo, bc_pf_grpo]
 demos: 10
 demo_noise: 0.3
