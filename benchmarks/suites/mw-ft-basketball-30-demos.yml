@@ -9,7 +9,7 @@ description: >
   Basketball from 30 held + relative demos (mw-ft-held-relative has 10); BC, BC -> GRPO, BC -> PF-GRPO at 320k.
 tasks:
   - pfrl_gym/MetaWorld-basketball-v3
-seeds: [0]
+seeds: [0, 1]
 arms: [bc, bc_grpo, bc_pf_grpo]
 demos: 30
 demo_noise: 0.3
