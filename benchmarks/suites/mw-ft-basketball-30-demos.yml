@@ -3,7 +3,8 @@
 # demos' starts (hoop x beyond the demos' span on 4 of 7), and sampled actions rarely solve them, so GRPO groups there
 # carry no signal. This asks whether coverage is the cause: the same suite on basketball alone with 30 demos instead
 # of 10 (everything else as mw-ft-held-relative: noise 0.3, held 100 steps past success, relative positions, 3000 BC
-# steps, 320k online env steps), seed 0, to compare with that suite's seed 0 (BC 0.56, GRPO 0.62, PF-GRPO 0.64).
+# steps, 320k online env steps), seed 0 first (that suite's seed 0: BC 0.56, GRPO 0.62, PF-GRPO 0.64), then seed 1
+# added after it (that suite's seed 1: BC 0.40, GRPO 0.56, PF-GRPO 0.62).
 # A diagnostic of the cause, not a change of mw-ft's protocol.
 description: >
   Basketball from 30 held + relative demos (mw-ft-held-relative has 10); BC, BC -> GRPO, BC -> PF-GRPO at 320k.
