@@ -8,8 +8,12 @@
 # 0.95 on seed 0 (assembly, basketball, pick-out-of-hole, pick-place-wall, shelf-place), for lack of time; its
 # box-close, hand-insert and push runs were added next session, together with seed 2 on all 8 tasks (seed 1's
 # three remaining tasks first, then seed 2), so the suite's mean covers 3 seeds.
+# The other arms #16 asks of mw-ft (PF-AWR -> PF-GRPO, the paper's protocol; PPO on the dense reward; online
+# PF-AWR) were added on 2026-12-22 and run on seed 0 (PF-AWR -> PF-GRPO, then online PF-AWR, then PPO: PPO from scratch
+# scored 0.00 on all 8 mw-ft tasks at 320k, 3 seeds), one seed because three would take about 9 h here.
 description: >
-  mw-ft-held-relative at 640k online env steps on its 8 tasks; BC, BC -> GRPO, BC -> PF-GRPO.
+  mw-ft-held-relative at 640k online env steps on its 8 tasks; BC, BC -> GRPO, BC -> PF-GRPO (3 seeds);
+  PF-AWR, PF-AWR -> PF-GRPO, online PF-AWR, PPO on the dense reward (seed 0).
 tasks:
   - pfrl_gym/MetaWorld-assembly-v3
   - pfrl_gym/MetaWorld-basketball-v3
@@ -20,7 +24,7 @@ tasks:
   - pfrl_gym/MetaWorld-push-v3
   - pfrl_gym/MetaWorld-shelf-place-v3
 seeds: [0, 1, 2]
-arms: [bc, bc_grpo, bc_pf_grpo]
+arms: [bc, pf_awr, bc_grpo, bc_pf_grpo, pf_awr_pf_grpo, pf_awr_online, ppo_dense]
 demos: 10
 demo_noise: 0.3
 demo_steps_after_success: 100
