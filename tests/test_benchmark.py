@@ -312,7 +312,18 @@ def test_the_fine_tuning_table_gives_start_end_drop_and_steps_to_reach(tmp_path)
     report = write_report(suite, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite ft", 0.0).read_text()
     table = report.split("## Online fine-tuning")[1].split("## Training time")[0]
     assert f"| {task} | BC → GRPO | 0.45 ± 0.05 | 0.75 ± 0.15 | +0.30 | +0.10 | 15 (2/2 seeds) |" in table
-    assert "| all tasks | BC → GRPO | 0.45 | 0.75 | +0.30 |" in table
+    assert "| all tasks (mean of 1 task means) | BC → GRPO | 0.45 | 0.75 | +0.30 |" in table
+    other = "pfrl_gym/PointMaze-v0"  # a second task with one seed: the mean row averages task means, not runs
+    records[RunKey(other, "bc_grpo", 0)] = {
+        **records[RunKey(task, "bc_grpo", 0)],
+        "task": other,
+        "success": 0.15,
+        "parent_success": 0.05,
+    }
+    two = Suite(name="ft", tasks=(task, other), arms=("bc", "bc_grpo"), seeds=(0, 1))
+    report = write_report(two, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite ft", 0.0).read_text()
+    table = report.split("## Online fine-tuning")[1].split("## Training time")[0]
+    assert "| all tasks (mean of 2 task means) | BC → GRPO | 0.25 | 0.45 | +0.20 |" in table  # runs pooled: 0.55
     higher = Suite(name="ft", tasks=(task,), arms=("bc", "bc_grpo"), seeds=(0, 1), reach_level=0.9)
     report = write_report(higher, tmp_path, records, {}, {}, "pfrl-zoo benchmark --suite ft", 0.0).read_text()
     table = report.split("## Online fine-tuning")[1].split("## Training time")[0]

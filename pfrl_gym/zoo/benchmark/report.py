@@ -261,11 +261,16 @@ def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
             )
     means = []
     for arm in arms:
-        runs = [r for task in suite.tasks for r in _by(records, task, arm) if r.get("parent_success") is not None]
-        if runs:
-            start = np.mean([r["parent_success"] for r in runs])
-            final = np.mean([r["success"] for r in runs])
-            means.append(f"| all tasks | {ARMS[arm].label} | {start:.2f} | {final:.2f} | {final - start:+.2f} | | |")
+        # the mean of the task means: a task run on more seeds than the others does not weigh more
+        started = ([r for r in _by(records, task, arm) if r.get("parent_success") is not None] for task in suite.tasks)
+        per_task = [runs for runs in started if runs]
+        if per_task:
+            start = np.mean([np.mean([r["parent_success"] for r in runs]) for runs in per_task])
+            final = np.mean([np.mean([r["success"] for r in runs]) for runs in per_task])
+            means.append(
+                f"| all tasks (mean of {len(per_task)} task means) | {ARMS[arm].label} | {start:.2f} | {final:.2f} | "
+                f"{final - start:+.2f} | | |"
+            )
     return lines + means
 
 
