@@ -241,6 +241,9 @@ def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
         f"| task | arm | start | final | final - start | worst seed's drop | env steps to {suite.reach_level} |",
         "|---|---|---:|---:|---:|---:|---:|",
     ]
+    # per arm, each task's (mean start, mean final): the "all tasks" row averages these task means, so a task
+    # run on more seeds than the others does not weigh more
+    task_means: dict[str, list[tuple[float, float]]] = {arm: [] for arm in arms}
     for task in suite.tasks:
         for arm in arms:
             runs = [r for r in _by(records, task, arm) if r.get("parent_success") is not None]
@@ -248,6 +251,7 @@ def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
                 continue
             start = [r["parent_success"] for r in runs]
             final = [r["success"] for r in runs]
+            task_means[arm].append((float(np.mean(start)), float(np.mean(final))))
             change = [f - s for f, s in zip(final, start, strict=True)]
             reached = [steps for r in runs if (steps := steps_to_reach(r["curve"], suite.reach_level)) is not None]
             reach = (
@@ -260,13 +264,9 @@ def _fine_tuning_table(suite: Suite, records: Mapping[Any, Mapping[str, Any]]) -
                 f"{min(change):+.2f} | {reach} |"
             )
     means = []
-    for arm in arms:
-        # the mean of the task means: a task run on more seeds than the others does not weigh more
-        started = ([r for r in _by(records, task, arm) if r.get("parent_success") is not None] for task in suite.tasks)
-        per_task = [runs for runs in started if runs]
+    for arm, per_task in task_means.items():
         if per_task:
-            start = np.mean([np.mean([r["parent_success"] for r in runs]) for runs in per_task])
-            final = np.mean([np.mean([r["success"] for r in runs]) for runs in per_task])
+            start, final = np.mean(per_task, axis=0)
             means.append(
                 f"| all tasks (mean of {len(per_task)} task means) | {ARMS[arm].label} | {start:.2f} | {final:.2f} | "
                 f"{final - start:+.2f} | | |"
