@@ -3,44 +3,16 @@
 
     python benchmarks/imitation/probes/mt10_library.py NAME STAGES KEY=VALUE ...
 e.g. `... pertask 2500,5000,10000 policy_kwargs.per_task_statistics=true learning_rate=1e-3`
+(set-up and stages shared with mt10_budget.py in _mt10_bc.py since session 28; the same runs)
 """
-import json, sys, time
+import json, sys
 from pathlib import Path
-import numpy as np, torch as th, yaml
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-import bench_imitation as bi
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _mt10_bc import staged_bc
 from pfrl_gym.envs.metaworld import MT10_TASKS
-from pfrl_gym.zoo.algos import get_algo
-from pfrl_gym.zoo.evaluation import evaluate
-from pfrl_gym.zoo.runs import TrainOptions
-from pfrl_gym.zoo.train import env_setup, train
 
-th.set_num_threads(1)
 name, stages = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
-hyper = {"n_timesteps": stages[0]}
-for kv in sys.argv[3:]:
-    k, v = kv.split("=", 1)
-    v = yaml.safe_load(v)
-    if "." in k:
-        a, b = k.split(".", 1); hyper.setdefault(a, {})[b] = v
-    else:
-        hyper[k] = v
-dataset = bi.GROUPS["mt10hold"][0]
-path = bi.collect(dataset)
-hyper["env_kwargs"] = dataset.env_kwargs
-if "policy_kwargs" in hyper:
-    hyper["policy_kwargs"] = {"trunk": "mlp", "mlp_hidden": [512, 512], **hyper["policy_kwargs"]}
-options = TrainOptions(algo="bc", env_id=dataset.env_id, log_folder=f"/tmp/q/mt10lib/{name}", seed=0,
-                       eval_freq=-1, hyperparams=hyper, dataset=path, progress=False, verbose=0)
-t0 = time.perf_counter()
-result = train(options)
-model = result.model
-env = env_setup(get_algo("bc"), dataset.env_id, result.run.config).make()
 ri = list(MT10_TASKS).index("reach-v3")
 seeds = [ri + 10 * v for v in range(50)]
-done = stages[0]
-for target in stages:
-    if target > done:
-        model.learn(target - done, reset_num_timesteps=False); done = target
-    r = evaluate(model, env, seeds, deterministic=True)
-    print(json.dumps({"name": name, "steps": done, "reach": r.success_rate, "seconds": round(time.perf_counter() - t0)}), flush=True)
+for done, r, seconds in staged_bc(f"/tmp/q/mt10lib/{name}", 0, stages, sys.argv[3:], seeds):
+    print(json.dumps({"name": name, "steps": done, "reach": r.success_rate, "seconds": round(seconds)}), flush=True)
