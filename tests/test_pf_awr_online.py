@@ -149,9 +149,12 @@ def test_logs_pf_awr_metrics_rollouts_and_dataset():
         "dataset/steps",
         "dataset/rollout_episodes",
         "dataset/intervention_episodes",
+        "time/rollout_s",
+        "time/update_s",
     ):
         assert key in row and np.isfinite(row[key]), key
     assert row["dataset/episodes"] == 8 and row["dataset/rollout_episodes"] == 4
+    assert row["time/rollout_s"] > 0 and row["time/update_s"] > 0
 
 
 def test_expert_takeover_adds_marked_corrections(weak_bc):

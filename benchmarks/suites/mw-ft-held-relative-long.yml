@@ -11,6 +11,10 @@
 # The other arms #16 asks of mw-ft (PF-AWR -> PF-GRPO, the paper's protocol; PPO on the dense reward; online
 # PF-AWR) were added on 2026-12-22 and run on seed 0 (PF-AWR -> PF-GRPO, then online PF-AWR, then PPO: PPO from scratch
 # scored 0.00 on all 8 mw-ft tasks at 320k, 3 seeds), one seed because three would take about 9 h here.
+# Online PF-AWR at the zoo's 200 gradient steps per iteration took about 80 min per 480k env steps (2026-12-22,
+# runs stopped, curves in pf_awr_online_partial_seed0.json); on 2026-12-24 the arm was set to 50 steps per
+# iteration (about 2.5x less wall time per run, the same 640k env steps) and run on assembly and basketball first,
+# the two tasks with 200-step curves, before the other six.
 description: >
   mw-ft-held-relative at 640k online env steps on its 8 tasks; BC, BC -> GRPO, BC -> PF-GRPO (3 seeds);
   PF-AWR, PF-AWR -> PF-GRPO, online PF-AWR, PPO on the dense reward (seed 0).
@@ -32,3 +36,5 @@ env_kwargs: {relative_positions: true}
 offline_steps: 3000
 online_steps: 640000
 curve_points: 8
+hyperparams:
+  pf_awr_online: {gradient_steps_per_iteration: 50}

@@ -7,6 +7,8 @@ timesteps, call callbacks once per iteration, and log once per iteration.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
@@ -15,7 +17,17 @@ from stable_baselines3.common.utils import configure_logger
 
 from pfrl_gym.algos.progress_bar import TimestepProgressBar
 
-__all__ = ["IterationLearner"]
+__all__ = ["IterationLearner", "timed_phase"]
+
+
+@contextmanager
+def timed_phase(metrics: dict[str, float], phase: str) -> Iterator[None]:
+    """Record the wall-clock seconds of the ``with`` block as ``metrics["time/<phase>_s"]``."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        metrics[f"time/{phase}_s"] = time.perf_counter() - start
 
 
 class IterationLearner(BaseAlgorithm):

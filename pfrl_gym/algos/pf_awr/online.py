@@ -21,7 +21,7 @@ from pfrl_gym.algos.groups import (
     _n_workers_setting,
     make_group_vec_env,
 )
-from pfrl_gym.algos.iterations import IterationLearner
+from pfrl_gym.algos.iterations import IterationLearner, timed_phase
 from pfrl_gym.algos.pf_awr.pf_awr import PFAWR
 from pfrl_gym.algos.pf_awr.recording import StepRecorder, recorded_trajectory
 from pfrl_gym.algos.policies import ChunkedPolicy
@@ -77,8 +77,10 @@ class PFAWROnline(PFAWR, IterationLearner):
     One ``learn`` timestep is one env step (rollouts plus the corrections' env steps);
     callbacks run once per iteration. Logs: everything PF-AWR logs (averaged over the
     iteration's gradient steps), ``rollout/*`` (success rate, episode length, env steps,
-    group statistics), ``dataset/*`` (stored episodes and steps, per source) and the field's
-    value-order correlation on the iteration's rollouts.
+    group statistics), ``dataset/*`` (stored episodes and steps, per source), the field's
+    value-order correlation on the iteration's rollouts, and each phase's seconds
+    (``time/rollout_s``: rollouts, corrections and diagnostics; ``time/update_s``: the ``K``
+    gradient steps, field updates included).
 
     :param policy: ``"ChunkedPolicy"`` or a policy class.
     :param env: an env id, a list of env ids (one task per group, round-robin), or a ready
@@ -361,10 +363,14 @@ class PFAWROnline(PFAWR, IterationLearner):
         while self.num_timesteps < total_timesteps:
             self._update_current_progress_remaining(self.num_timesteps, total_timesteps)
             update_learning_rate(self.policy.optimizer, self.lr_schedule(self._current_progress_remaining))
-            rollouts, corrections, metrics = self.collect_rollouts()
+            seconds: dict[str, float] = {}
+            with timed_phase(seconds, "rollout"):
+                rollouts, corrections, metrics = self.collect_rollouts()
+            with timed_phase(seconds, "update"):
+                metrics.update(_mean_metrics([self.train_step() for _ in range(self.gradient_steps_per_iteration)]))
             metrics.update(warmup)
+            metrics.update(seconds)
             warmup = {}
-            metrics.update(_mean_metrics([self.train_step() for _ in range(self.gradient_steps_per_iteration)]))
             self._n_updates += self.gradient_steps_per_iteration
             self.num_timesteps += sum(t.num_steps for t in rollouts) + sum(_expert_steps(t) for t in corrections)
             self.iteration += 1

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
-import time
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -28,7 +26,7 @@ from pfrl_gym.algos.groups import (
     _n_workers_setting,
     make_group_vec_env,
 )
-from pfrl_gym.algos.iterations import IterationLearner
+from pfrl_gym.algos.iterations import IterationLearner, timed_phase
 from pfrl_gym.algos.pf_grpo.stall import ProgressStallStopper, check_stall_patience
 from pfrl_gym.algos.policies import ChunkedPolicy, update_policy_learning_rate
 from pfrl_gym.algos.start_curriculum import START_SAMPLINGS, StartCurriculum
@@ -671,14 +669,14 @@ class PFGRPO(IterationLearner):
         """
         self.policy.set_training_mode(False)
         metrics: dict[str, float] = {}
-        with _timed(metrics, "rollout"):
+        with timed_phase(metrics, "rollout"):
             episodes, stats = self._collect()
         progress: list[np.ndarray] | None = None
         values: list[np.ndarray | None] | None = None
         if self.trains_field:
-            with _timed(metrics, "field_update"):
+            with timed_phase(metrics, "field_update"):
                 metrics.update(self._update_field(episodes))
-            with _timed(metrics, "scoring"):
+            with timed_phase(metrics, "scoring"):
                 # the features cached at rollout time are scored again: no second policy forward
                 cached = self.features == "policy"
                 scored = [Trajectory(e.features if cached else e.observations, e.success, e.task) for e in episodes]
@@ -700,7 +698,7 @@ class PFGRPO(IterationLearner):
                         raw, [e.group for e in episodes], self.progress_baseline, self.progress_scaling,
                         self.progress_clip,
                     )  # fmt: skip
-            with _timed(metrics, "diagnostics"):
+            with timed_phase(metrics, "diagnostics"):
                 if progress is not None:
                     metrics.update(self._progress_metrics(episodes, progress))
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
@@ -877,7 +875,7 @@ class PFGRPO(IterationLearner):
             episodes, stats, advantages, metrics = self.collect_and_score()
             metrics.update(warmup)
             warmup = {}
-            with _timed(metrics, "policy_update"):
+            with timed_phase(metrics, "policy_update"):
                 metrics.update(self.train(episodes, advantages, stats))
             metrics.update(stats.as_dict())
             if self.start_curriculum is not None:
@@ -985,13 +983,3 @@ def _start_curriculum(
 def _statistics(prefix: str, values: Sequence[np.ndarray]) -> dict[str, float]:
     flat = np.concatenate(values) if len(values) else np.zeros(1)
     return {f"{prefix}_mean": float(flat.mean()), f"{prefix}_std": float(flat.std())}
-
-
-@contextmanager
-def _timed(metrics: dict[str, float], phase: str) -> Iterator[None]:
-    """Record the wall-clock seconds of the ``with`` block as ``metrics["time/<phase>_s"]``."""
-    start = time.perf_counter()
-    try:
-        yield
-    finally:
-        metrics[f"time/{phase}_s"] = time.perf_counter() - start

@@ -73,6 +73,7 @@ DIAGNOSTIC_KEYS = (
     "time/scoring_s",
     "time/diagnostics_s",
     "time/policy_update_s",
+    "time/update_s",
 )
 
 RunRecord = dict[str, Any]
