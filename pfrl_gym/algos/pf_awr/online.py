@@ -366,11 +366,11 @@ class PFAWROnline(PFAWR, IterationLearner):
             seconds: dict[str, float] = {}
             with timed_phase(seconds, "rollout"):
                 rollouts, corrections, metrics = self.collect_rollouts()
+            metrics.update(warmup)
+            warmup = {}
             with timed_phase(seconds, "update"):
                 metrics.update(_mean_metrics([self.train_step() for _ in range(self.gradient_steps_per_iteration)]))
-            metrics.update(warmup)
             metrics.update(seconds)
-            warmup = {}
             self._n_updates += self.gradient_steps_per_iteration
             self.num_timesteps += sum(t.num_steps for t in rollouts) + sum(_expert_steps(t) for t in corrections)
             self.iteration += 1
