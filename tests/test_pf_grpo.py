@@ -616,3 +616,43 @@ def test_stall_patience_ends_rollouts_and_saves_env_steps(weak_bc):
     assert stats.total_env_steps < plain_stats.total_env_steps
     assert not stats.successes[stats.stopped].any()  # a stopped rollout had not succeeded
     assert [len(a) for a in advantages] == [e.num_steps for e in episodes]
+
+
+def test_success_replay_keeps_successes_first_in_first_out_with_their_weights():
+    from pfrl_gym.algos.pf_grpo.success_replay import SuccessReplay
+
+    replay = SuccessReplay(capacity=5, beta=1.0, weight_max=2.0, seed=0)
+    episodes = [_episode([0.0, 0.0, 0.0], True), _episode([0.0, 0.0], False), _episode([0.0, 0.0], True)]
+    progress = [np.array([0.0, 1.0, -1.0]), np.zeros(2), np.array([5.0, np.log(1.5)])]
+    assert replay.add(episodes, progress) == 5 and len(replay) == 5  # the failure is not stored
+    _, _, weights = replay.sample(200, "cpu")
+    expected = {1.0, float(np.e**-1), 2.0, 1.5}  # exp(A / beta), clipped at weight_max = 2 (exp(1), exp(5))
+    assert {round(w, 5) for w in weights.tolist()} == {round(w, 5) for w in expected}
+    replay.add([_episode([0.0, 0.0], True)], [np.zeros(2)])
+    assert len(replay) == 4 and replay.summary()["replay/episodes"] == 2  # the oldest episode left
+    with pytest.raises(ValueError, match="A_prog"):
+        replay.add(episodes, None)
+    with pytest.raises(ValueError, match="empty"):
+        SuccessReplay(10).sample(4, "cpu")
+
+
+def test_success_replay_term_joins_the_update_and_is_not_saved(weak_bc, tmp_path):
+    model = quick_model(weak_bc, success_replay_coef=0.5, success_replay_beta=1.5)
+    episodes, stats, advantages, metrics = model.collect_and_score()
+    assert stats.successes.any(), "the weak BC start should succeed sometimes"
+    successful_steps = sum(e.num_steps for e in episodes if e.success)
+    assert metrics["replay/steps"] == successful_steps
+    with_replay = model.train(episodes, advantages, stats)
+    assert np.isfinite(with_replay["train/replay_loss"])
+    plain = quick_model(weak_bc)
+    plain_episodes, plain_stats, plain_advantages, plain_metrics = plain.collect_and_score()
+    assert "replay/steps" not in plain_metrics
+    assert "train/replay_loss" not in plain.train(plain_episodes, plain_advantages, plain_stats)
+    assert not torch.equal(parameters(model), parameters(plain)), "the replay term changes the update"
+    model.save(tmp_path / "replay.zip")
+    loaded = PFGRPO.load(tmp_path / "replay.zip")
+    assert loaded.success_replay_coef == 0.5 and len(loaded.success_replay) == 0
+    with pytest.raises(ValueError, match="success_replay_beta"):
+        quick_model(weak_bc, lambda_prog=0.0, success_replay_coef=0.5, success_replay_beta=1.5)
+    with pytest.raises(ValueError, match="success_replay_coef"):
+        quick_model(weak_bc, success_replay_coef=-1.0)

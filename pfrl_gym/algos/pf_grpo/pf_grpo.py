@@ -28,6 +28,7 @@ from pfrl_gym.algos.groups import (
 )
 from pfrl_gym.algos.iterations import IterationLearner, timed_phase
 from pfrl_gym.algos.pf_grpo.stall import ProgressStallStopper, check_stall_patience
+from pfrl_gym.algos.pf_grpo.success_replay import SuccessReplay
 from pfrl_gym.algos.policies import ChunkedPolicy, update_policy_learning_rate
 from pfrl_gym.algos.start_curriculum import START_SAMPLINGS, StartCurriculum
 from pfrl_gym.data.trajectory import Trajectory, decision_rows
@@ -389,6 +390,14 @@ class PFGRPO(IterationLearner):
     :param skip_uniform_groups: leave groups whose rollouts all succeeded or all failed out of
         the policy update (dynamic sampling as in DAPO, without refilling): their ``A_GRPO`` is 0,
         so only ``A_prog`` would move them.
+    :param success_replay_coef: ``c``, weight of the success-replay term added to every minibatch's loss
+        (:class:`~pfrl_gym.algos.pf_grpo.success_replay.SuccessReplay`: the weighted negative log-likelihood of
+        earlier successful rollouts' chunks, as online PF-AWR imitates them); 0 (the paper): no replay.
+    :param success_replay_capacity: decision steps the replay keeps (first in, first out).
+    :param success_replay_beta: temperature of the replay's weights ``min(exp(A_prog / beta), w_max)``, with
+        ``A_prog`` as scored at rollout time; ``None``: uniform weights (the only choice without a field term,
+        ``lambda_prog=0``).
+    :param success_replay_weight_max: ``w_max`` of those weights.
     :param kl_coef: weight of a KL penalty to the starting policy (0: none).
     :param ent_coef: entropy bonus (0: none).
     :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
@@ -451,6 +460,10 @@ class PFGRPO(IterationLearner):
         start_sampling: str = "cycle",
         start_pool: int | None = None,
         start_floor: float = 0.02,
+        success_replay_coef: float = 0.0,
+        success_replay_capacity: int = 20_000,
+        success_replay_beta: float | None = None,
+        success_replay_weight_max: float = 20.0,
         kl_coef: float = 0.0,
         ent_coef: float = 0.0,
         temperature: float = 1.0,
@@ -499,6 +512,18 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"progress_source must be one of {PROGRESS_SOURCES}, got {progress_source!r}")
         if progress_credit not in PROGRESS_CREDITS:
             raise ValueError(f"progress_credit must be one of {PROGRESS_CREDITS}, got {progress_credit!r}")
+        if not success_replay_coef >= 0:
+            raise ValueError(f"success_replay_coef must be >= 0 (0: no replay), got {success_replay_coef!r}")
+        if success_replay_coef > 0 and success_replay_beta is not None and lambda_prog == 0:
+            raise ValueError(
+                "success_replay_beta weights replayed steps by A_prog, which plain GRPO (lambda_prog=0) does not "
+                "compute: set success_replay_beta=None (uniform weights) or lambda_prog != 0"
+            )
+        SuccessReplay(success_replay_capacity, success_replay_beta, success_replay_weight_max)  # checks the options
+        self.success_replay_coef = float(success_replay_coef)
+        self.success_replay_capacity = int(success_replay_capacity)
+        self.success_replay_beta = success_replay_beta
+        self.success_replay_weight_max = float(success_replay_weight_max)
         self.failure_goal, self.progress_groups = failure_goal, progress_groups
         self.progress_credit = progress_credit
         self.progress_source = progress_source
@@ -592,6 +617,11 @@ class PFGRPO(IterationLearner):
         self.add_demonstrations(self._demos)
         self._demos = None
         self.reference_policy: ChunkedPolicy | None = None
+        self.success_replay: SuccessReplay | None = None
+        if self.success_replay_coef > 0:
+            self.success_replay = SuccessReplay(
+                self.success_replay_capacity, self.success_replay_beta, self.success_replay_weight_max, self.seed
+            )
 
     def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
         """Put step-level demonstrations into the field's buffer, one row per chunk of ``H`` steps."""
@@ -672,6 +702,7 @@ class PFGRPO(IterationLearner):
         with timed_phase(metrics, "rollout"):
             episodes, stats = self._collect()
         progress: list[np.ndarray] | None = None
+        raw: list[np.ndarray] | None = None
         values: list[np.ndarray | None] | None = None
         if self.trains_field:
             with timed_phase(metrics, "field_update"):
@@ -703,6 +734,9 @@ class PFGRPO(IterationLearner):
                     metrics.update(self._progress_metrics(episodes, progress))
                 metrics.update(progress_diagnostics(self.progress_field, scored, score_encoder, values=values))
                 metrics.update(dense_reward_agreement(episodes, values))
+        if self.success_replay is not None:
+            self.success_replay.add(episodes, raw)
+            metrics.update(self.success_replay.summary())
         rewards = stats.successes
         levels, goal_level = values, 0.0  # the field's V toward the prototype, whose own level is 0
         if self.failure_credit > 0 and self.progress_source == "dense":
@@ -800,7 +834,8 @@ class PFGRPO(IterationLearner):
         if self.kl_coef > 0:
             with th.no_grad():
                 reference_log_probs = self.reference_policy.evaluate_actions(observations, actions, self.temperature)[0]
-        losses, kls, clipped, entropies = [], [], [], []
+        losses, kls, clipped, entropies, replay_losses = [], [], [], [], []
+        replay = self.success_replay if self.success_replay is not None and len(self.success_replay) else None
         n, epochs, stopped = len(advantage), 0, False
         for _ in range(self.n_epochs):
             for index in th.randperm(n, device=device).split(self.batch_size):
@@ -819,6 +854,10 @@ class PFGRPO(IterationLearner):
                 if reference_log_probs is not None:
                     ref_log_ratio = reference_log_probs[index] - log_prob
                     loss = loss + self.kl_coef * (th.exp(ref_log_ratio) - ref_log_ratio - 1).mean()
+                if replay is not None:
+                    replay_loss = self._success_replay_loss(replay, len(index))
+                    loss = loss + self.success_replay_coef * replay_loss
+                    replay_losses.append(float(replay_loss.detach()))
                 self.policy.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
@@ -848,7 +887,14 @@ class PFGRPO(IterationLearner):
                 "train/n_updates": float(self._n_updates),
             }
         )
+        if replay_losses:
+            metrics["train/replay_loss"] = float(np.mean(replay_losses))
         return metrics
+
+    def _success_replay_loss(self, replay: SuccessReplay, batch_size: int) -> th.Tensor:
+        """Weighted mean negative log-likelihood of ``batch_size`` replayed successful chunks (``SuccessReplay``)."""
+        observations, actions, weights = replay.sample(batch_size, self.device)
+        return (weights * self.policy.imitation_loss(observations, actions)).sum() / weights.sum()
 
     # ------------------------------------------------------------------ learn
     def learn(
@@ -892,7 +938,10 @@ class PFGRPO(IterationLearner):
 
     # -------------------------------------------------------------- persistence
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "progress_field", "group_env", "reference_policy", "_demos"]
+        return [
+            *super()._excluded_save_params(), "progress_field", "group_env", "reference_policy", "_demos",
+            "success_replay",
+        ]  # fmt: skip
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "progress_field"], []
