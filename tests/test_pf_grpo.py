@@ -656,3 +656,16 @@ def test_success_replay_term_joins_the_update_and_is_not_saved(weak_bc, tmp_path
         quick_model(weak_bc, lambda_prog=0.0, success_replay_coef=0.5, success_replay_beta=1.5)
     with pytest.raises(ValueError, match="success_replay_coef"):
         quick_model(weak_bc, success_replay_coef=-1.0)
+
+
+def test_success_replay_phase_imitates_the_stored_successes(weak_bc):
+    model = quick_model(weak_bc, success_replay_steps=30, success_replay_learning_rate=1e-3)
+    episodes, stats, advantages, _ = model.collect_and_score()
+    assert stats.successes.any(), "the weak BC start should succeed sometimes"
+    before = float(model._success_replay_loss(model.success_replay, 512).detach())
+    metrics = model.train(episodes, advantages, stats)
+    assert "train/replay_loss" not in metrics  # no in-loss term without success_replay_coef
+    assert metrics["train/replay_phase_loss_last"] < metrics["train/replay_phase_loss_first"]
+    assert float(model._success_replay_loss(model.success_replay, 512).detach()) < before
+    with pytest.raises(ValueError, match="success_replay_steps"):
+        quick_model(weak_bc, success_replay_steps=-1)

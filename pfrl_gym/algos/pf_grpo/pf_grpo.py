@@ -393,6 +393,11 @@ class PFGRPO(IterationLearner):
     :param success_replay_coef: ``c``, weight of the success-replay term added to every minibatch's loss
         (:class:`~pfrl_gym.algos.pf_grpo.success_replay.SuccessReplay`: the weighted negative log-likelihood of
         earlier successful rollouts' chunks, as online PF-AWR imitates them); 0 (the paper): no replay.
+    :param success_replay_steps: ``K``, gradient steps on the replay alone after each iteration's surrogate
+        epochs, each on ``batch_size`` replayed steps, with an Adam optimiser of their own at
+        ``success_replay_learning_rate`` (0: none). The in-loss term moves the policy no faster than the
+        surrogate's learning rate allows; this phase imitates at online PF-AWR's pace.
+    :param success_replay_learning_rate: learning rate of the replay phase's optimiser.
     :param success_replay_capacity: decision steps the replay keeps (first in, first out).
     :param success_replay_beta: temperature of the replay's weights ``min(exp(A_prog / beta), w_max)``, with
         ``A_prog`` as scored at rollout time; ``None``: uniform weights (the only choice without a field term,
@@ -461,6 +466,8 @@ class PFGRPO(IterationLearner):
         start_pool: int | None = None,
         start_floor: float = 0.02,
         success_replay_coef: float = 0.0,
+        success_replay_steps: int = 0,
+        success_replay_learning_rate: float = 3e-4,
         success_replay_capacity: int = 20_000,
         success_replay_beta: float | None = None,
         success_replay_weight_max: float = 20.0,
@@ -514,13 +521,20 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"progress_credit must be one of {PROGRESS_CREDITS}, got {progress_credit!r}")
         if not success_replay_coef >= 0:
             raise ValueError(f"success_replay_coef must be >= 0 (0: no replay), got {success_replay_coef!r}")
-        if success_replay_coef > 0 and success_replay_beta is not None and lambda_prog == 0:
+        if not (isinstance(success_replay_steps, int) and success_replay_steps >= 0):
+            raise ValueError(f"success_replay_steps must be an int >= 0 (0: none), got {success_replay_steps!r}")
+        if not success_replay_learning_rate > 0:
+            raise ValueError(f"success_replay_learning_rate must be positive, got {success_replay_learning_rate!r}")
+        replays = success_replay_coef > 0 or success_replay_steps > 0
+        if replays and success_replay_beta is not None and lambda_prog == 0:
             raise ValueError(
                 "success_replay_beta weights replayed steps by A_prog, which plain GRPO (lambda_prog=0) does not "
                 "compute: set success_replay_beta=None (uniform weights) or lambda_prog != 0"
             )
         SuccessReplay(success_replay_capacity, success_replay_beta, success_replay_weight_max)  # checks the options
         self.success_replay_coef = float(success_replay_coef)
+        self.success_replay_steps = int(success_replay_steps)
+        self.success_replay_learning_rate = float(success_replay_learning_rate)
         self.success_replay_capacity = int(success_replay_capacity)
         self.success_replay_beta = success_replay_beta
         self.success_replay_weight_max = float(success_replay_weight_max)
@@ -618,10 +632,14 @@ class PFGRPO(IterationLearner):
         self._demos = None
         self.reference_policy: ChunkedPolicy | None = None
         self.success_replay: SuccessReplay | None = None
-        if self.success_replay_coef > 0:
+        self.success_replay_optimizer: th.optim.Optimizer | None = None
+        if self.success_replay_coef > 0 or self.success_replay_steps > 0:
             self.success_replay = SuccessReplay(
                 self.success_replay_capacity, self.success_replay_beta, self.success_replay_weight_max, self.seed
             )
+        if self.success_replay_steps > 0:
+            rate = self.success_replay_learning_rate
+            self.success_replay_optimizer = th.optim.Adam(self.policy.parameters(), lr=rate)
 
     def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
         """Put step-level demonstrations into the field's buffer, one row per chunk of ``H`` steps."""
@@ -812,6 +830,16 @@ class PFGRPO(IterationLearner):
     def train(
         self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray], stats: RolloutStats | None = None
     ) -> dict[str, float]:
+        """One iteration's policy update: the surrogate epochs, then the success-replay phase (if any)."""
+        metrics = self._train_surrogate(episodes, advantages, stats)
+        replay = self.success_replay
+        if self.success_replay_optimizer is not None and replay is not None and len(replay):
+            metrics.update(self._train_on_success_replay(replay))
+        return metrics
+
+    def _train_surrogate(
+        self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray], stats: RolloutStats | None = None
+    ) -> dict[str, float]:
         """Clipped-surrogate epochs on the decision steps of one iteration (eq. grpo).
 
         Guards: ``dual_clip`` bounds the loss of negative advantages, ``target_kl`` stops the
@@ -835,7 +863,7 @@ class PFGRPO(IterationLearner):
             with th.no_grad():
                 reference_log_probs = self.reference_policy.evaluate_actions(observations, actions, self.temperature)[0]
         losses, kls, clipped, entropies, replay_losses = [], [], [], [], []
-        replay = self.success_replay if self.success_replay is not None and len(self.success_replay) else None
+        replay = self.success_replay if self.success_replay_coef > 0 and len(self.success_replay) else None
         n, epochs, stopped = len(advantage), 0, False
         for _ in range(self.n_epochs):
             for index in th.randperm(n, device=device).split(self.batch_size):
@@ -891,6 +919,19 @@ class PFGRPO(IterationLearner):
             metrics["train/replay_loss"] = float(np.mean(replay_losses))
         return metrics
 
+    def _train_on_success_replay(self, replay: SuccessReplay) -> dict[str, float]:
+        """``success_replay_steps`` imitation steps on the replay alone, with the replay phase's own optimiser."""
+        optimizer = self.success_replay_optimizer
+        losses = []
+        for _ in range(self.success_replay_steps):
+            loss = self._success_replay_loss(replay, self.batch_size)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            optimizer.step()
+            losses.append(float(loss.detach()))
+        return {"train/replay_phase_loss_first": losses[0], "train/replay_phase_loss_last": losses[-1]}
+
     def _success_replay_loss(self, replay: SuccessReplay, batch_size: int) -> th.Tensor:
         """Weighted mean negative log-likelihood of ``batch_size`` replayed successful chunks (``SuccessReplay``)."""
         observations, actions, weights = replay.sample(batch_size, self.device)
@@ -940,7 +981,7 @@ class PFGRPO(IterationLearner):
     def _excluded_save_params(self) -> list[str]:
         return [
             *super()._excluded_save_params(), "progress_field", "group_env", "reference_policy", "_demos",
-            "success_replay",
+            "success_replay", "success_replay_optimizer",
         ]  # fmt: skip
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
