@@ -6,6 +6,11 @@
 # mw-ft-held-relative-long-replay-c*) left basketball at PF-GRPO's level at 322k and its replay loss hardly moved at
 # the surrogate's lr 2e-5, hence this phase. Basketball seed 0 first (GRPO and PF-GRPO plateau at 0.66 there,
 # online PF-AWR reaches 0.88): the step count is chosen on it (a tuning task), then run on the other 7 tasks.
+# 100 steps was chosen at about 250k env steps of the basketball pilots (100 steps 0.76 at 242k, 50 steps 0.68 at
+# 243k; PF-GRPO 0.62, GRPO 0.56): it is also about online PF-AWR's imitation per env step (50 steps per iteration of
+# 8 episodes, about 2,200 env steps, against PF-GRPO's iterations of 32 episodes, about 5,300 env steps).
+# bc_grpo here is the control: plain GRPO with the same phase, uniform weights (it has no A_prog), asking whether
+# the gain is the replay's or the field's.
 description: >
   mw-ft-held-relative-long's BC -> PF-GRPO with a success-replay phase (100 steps per iteration at lr 3e-4, beta 1.5,
   w_max 20), 640k env steps.
@@ -19,7 +24,7 @@ tasks:
   - pfrl_gym/MetaWorld-push-v3
   - pfrl_gym/MetaWorld-shelf-place-v3
 seeds: [0, 1, 2]
-arms: [bc, bc_pf_grpo]
+arms: [bc, bc_grpo, bc_pf_grpo]
 demos: 10
 demo_noise: 0.3
 demo_steps_after_success: 100
@@ -28,4 +33,5 @@ offline_steps: 3000
 online_steps: 640000
 curve_points: 8
 hyperparams:
+  bc_grpo: {success_replay_steps: 100, success_replay_learning_rate: 0.0003, success_replay_beta: null}
   bc_pf_grpo: {success_replay_steps: 100, success_replay_learning_rate: 0.0003, success_replay_beta: 1.5, success_replay_weight_max: 20.0}
