@@ -47,6 +47,11 @@
 # instead (start_sampling: learnability, start_pool: 50; pfrl_gym/algos/start_curriculum.py) halved mw-ft's all-fail
 # groups (0.21 -> 0.12) but left success where it was (seed 0: PF-GRPO 0.713 -> 0.738 final, 0.678 -> 0.663 over the
 # curve; GRPO 0.673 -> 0.677; benchmarks/mw-ft-starts/notes.md): not a default.
+# Success replay (success_replay_steps: 100, success_replay_learning_rate: 0.0003, success_replay_beta: 1.5; off here): after
+# each iteration's surrogate epochs, 100 imitation steps on the last ~20k successful decision steps, weighted by
+# exp(A_prog / 1.5) (pfrl_gym/algos/pf_grpo/success_replay.py). One seed on mw-ft-held-relative-long's 8 tasks
+# (benchmarks/mw-ft-held-relative-long-replay-k100/notes.md): it lifts basketball's plateau and pick-place-wall but
+# loses pick-out-of-hole, so it is not a default until more seeds say where it pays.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
