@@ -525,12 +525,6 @@ class PFGRPO(IterationLearner):
             raise ValueError(f"success_replay_steps must be an int >= 0 (0: none), got {success_replay_steps!r}")
         if not success_replay_learning_rate > 0:
             raise ValueError(f"success_replay_learning_rate must be positive, got {success_replay_learning_rate!r}")
-        replays = success_replay_coef > 0 or success_replay_steps > 0
-        if replays and success_replay_beta is not None and lambda_prog == 0:
-            raise ValueError(
-                "success_replay_beta weights replayed steps by A_prog, which plain GRPO (lambda_prog=0) does not "
-                "compute: set success_replay_beta=None (uniform weights) or lambda_prog != 0"
-            )
         SuccessReplay(success_replay_capacity, success_replay_beta, success_replay_weight_max)  # checks the options
         self.success_replay_coef = float(success_replay_coef)
         self.success_replay_steps = int(success_replay_steps)
@@ -538,6 +532,11 @@ class PFGRPO(IterationLearner):
         self.success_replay_capacity = int(success_replay_capacity)
         self.success_replay_beta = success_replay_beta
         self.success_replay_weight_max = float(success_replay_weight_max)
+        if self.replays_successes and success_replay_beta is not None and lambda_prog == 0:
+            raise ValueError(
+                "success_replay_beta weights replayed steps by A_prog, which plain GRPO (lambda_prog=0) does not "
+                "compute: set success_replay_beta=None (uniform weights) or lambda_prog != 0"
+            )
         self.failure_goal, self.progress_groups = failure_goal, progress_groups
         self.progress_credit = progress_credit
         self.progress_source = progress_source
@@ -633,13 +632,14 @@ class PFGRPO(IterationLearner):
         self.reference_policy: ChunkedPolicy | None = None
         self.success_replay: SuccessReplay | None = None
         self.success_replay_optimizer: th.optim.Optimizer | None = None
-        if self.success_replay_coef > 0 or self.success_replay_steps > 0:
+        if self.replays_successes:
             self.success_replay = SuccessReplay(
                 self.success_replay_capacity, self.success_replay_beta, self.success_replay_weight_max, self.seed
             )
         if self.success_replay_steps > 0:
+            # fused, as the policy's and the field's optimisers: 10 vs 14 ms per replay step on one CPU core
             rate = self.success_replay_learning_rate
-            self.success_replay_optimizer = th.optim.Adam(self.policy.parameters(), lr=rate)
+            self.success_replay_optimizer = th.optim.Adam(self.policy.parameters(), lr=rate, fused=True)
 
     def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
         """Put step-level demonstrations into the field's buffer, one row per chunk of ``H`` steps."""
@@ -698,6 +698,11 @@ class PFGRPO(IterationLearner):
             return None
         encoder = None if self.features == "policy" else self._encoder()
         return ProgressStallStopper(self.progress_field, self.stall_patience, encoder)
+
+    @property
+    def replays_successes(self) -> bool:
+        """Whether the update reads a :class:`SuccessReplay` (``success_replay_coef`` or ``success_replay_steps``)."""
+        return self.success_replay_coef > 0 or self.success_replay_steps > 0
 
     @property
     def trains_field(self) -> bool:

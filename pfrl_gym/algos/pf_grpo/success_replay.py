@@ -11,7 +11,9 @@ also takes the weighted negative log-likelihood of a minibatch of stored success
 ``w_j = min(exp(A_prog_j / beta), w_max)`` (uniform when ``beta`` is ``None``),
 
 with ``A_prog_j`` the progress advantage the step got when it was scored (eq. progress_advantage,
-its own terminal as the goal; after ``progress_credit``, before any baseline or scaling). The store
+its own terminal as the goal; after ``progress_credit``, before any baseline or scaling). PF-GRPO's
+``success_replay_steps`` uses the same weighted NLL as a phase of its own instead: ``K`` steps on the
+store alone after the surrogate epochs, with a separate optimiser and learning rate. The store
 is first in, first out, ``capacity`` decision steps. It is not saved with a model: a loaded run
 starts with an empty store.
 """
@@ -87,9 +89,7 @@ class SuccessReplay:
         """``(observations, action chunks, weights)`` of ``batch_size`` steps drawn uniformly with replacement."""
         if self._size == 0:
             raise ValueError("the success replay is empty: add a successful rollout first")
-        if self._flat is None:
-            self._flat = tuple(np.concatenate(parts) for parts in zip(*self._episodes, strict=True))  # type: ignore[assignment]
-        observations, actions, weights = self._flat
+        observations, actions, weights = self._flattened()
         index = self._rng.integers(0, self._size, size=batch_size)
         return tuple(th.as_tensor(a[index], device=device) for a in (observations, actions, weights))  # type: ignore[return-value]
 
@@ -97,5 +97,11 @@ class SuccessReplay:
         """``replay/steps``, ``replay/episodes`` and the stored weights' mean (log keys)."""
         metrics = {"replay/steps": float(self._size), "replay/episodes": float(len(self._episodes))}
         if self._size:
-            metrics["replay/weight_mean"] = float(np.mean(np.concatenate([w for _, _, w in self._episodes])))
+            metrics["replay/weight_mean"] = float(self._flattened()[2].mean())
         return metrics
+
+    def _flattened(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The stored episodes concatenated (observations, chunks, weights), built once per change of the store."""
+        if self._flat is None:
+            self._flat = tuple(np.concatenate(parts) for parts in zip(*self._episodes, strict=True))  # type: ignore[assignment]
+        return self._flat
