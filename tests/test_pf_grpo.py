@@ -669,3 +669,15 @@ def test_success_replay_phase_imitates_the_stored_successes(weak_bc):
     assert float(model._success_replay_loss(model.success_replay, 512).detach()) < before
     with pytest.raises(ValueError, match="success_replay_steps"):
         quick_model(weak_bc, success_replay_steps=-1)
+
+
+@pytest.mark.parametrize("trains_log_std", [True, False])
+def test_success_replay_phase_moves_the_log_std_only_when_told(weak_bc, trains_log_std):
+    model = quick_model(weak_bc, success_replay_steps=20, success_replay_trains_log_std=trains_log_std)
+    _, stats, _, _ = model.collect_and_score()  # scoring fills the store
+    assert stats.successes.any(), "the weak BC start should succeed sometimes"
+    log_std, trunk = model.policy.head.log_std.detach().clone(), parameters(model)
+    model._train_on_success_replay(model.success_replay)
+    assert not torch.equal(parameters(model), trunk), "the phase moves the policy"
+    assert torch.equal(model.policy.head.log_std.detach(), log_std) is not trains_log_std
+    assert all(p.grad is None for p in model.policy.parameters()), "no gradient is left for the surrogate"

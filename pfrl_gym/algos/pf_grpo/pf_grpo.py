@@ -403,6 +403,10 @@ class PFGRPO(IterationLearner):
         ``A_prog`` as scored at rollout time; ``None``: uniform weights (the only choice without a field term,
         ``lambda_prog=0``).
     :param success_replay_weight_max: ``w_max`` of those weights.
+    :param success_replay_trains_log_std: whether the replay phase also moves the Gaussian head's
+        state-independent log-std. Its NLL steps pull the spread toward the replayed chunks' own spread
+        (so rollouts explore less, iteration after iteration); ``False`` leaves the spread to the surrogate
+        and moves the rest of the policy only. Only meaningful with ``success_replay_steps`` and a Gaussian head.
     :param kl_coef: weight of a KL penalty to the starting policy (0: none).
     :param ent_coef: entropy bonus (0: none).
     :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
@@ -471,6 +475,7 @@ class PFGRPO(IterationLearner):
         success_replay_capacity: int = 20_000,
         success_replay_beta: float | None = None,
         success_replay_weight_max: float = 20.0,
+        success_replay_trains_log_std: bool = True,
         kl_coef: float = 0.0,
         ent_coef: float = 0.0,
         temperature: float = 1.0,
@@ -532,6 +537,7 @@ class PFGRPO(IterationLearner):
         self.success_replay_capacity = int(success_replay_capacity)
         self.success_replay_beta = success_replay_beta
         self.success_replay_weight_max = float(success_replay_weight_max)
+        self.success_replay_trains_log_std = bool(success_replay_trains_log_std)
         if self.replays_successes and success_replay_beta is not None and lambda_prog == 0:
             raise ValueError(
                 "success_replay_beta weights replayed steps by A_prog, which plain GRPO (lambda_prog=0) does not "
@@ -639,7 +645,8 @@ class PFGRPO(IterationLearner):
         if self.success_replay_steps > 0:
             # fused, as the policy's and the field's optimisers: 10 vs 14 ms per replay step on one CPU core
             rate = self.success_replay_learning_rate
-            self.success_replay_optimizer = th.optim.Adam(self.policy.parameters(), lr=rate, fused=True)
+            self._success_replay_parameters = self._replay_phase_parameters()
+            self.success_replay_optimizer = th.optim.Adam(self._success_replay_parameters, lr=rate, fused=True)
 
     def add_demonstrations(self, demos: str | os.PathLike | Sequence[Trajectory] | None) -> None:
         """Put step-level demonstrations into the field's buffer, one row per chunk of ``H`` steps."""
@@ -698,6 +705,19 @@ class PFGRPO(IterationLearner):
             return None
         encoder = None if self.features == "policy" else self._encoder()
         return ProgressStallStopper(self.progress_field, self.stall_patience, encoder)
+
+    def _replay_phase_parameters(self) -> list[th.nn.Parameter]:
+        """The policy parameters the replay phase steps: all, or all but the Gaussian log-std."""
+        if self.success_replay_trains_log_std:
+            return list(self.policy.parameters())
+        log_std = getattr(self.policy.head, "log_std", None)
+        if not isinstance(log_std, th.nn.Parameter):
+            raise ValueError(
+                "success_replay_trains_log_std=False keeps a Gaussian head's log-std out of the replay phase, but "
+                f"this policy's head ({type(self.policy.head).__name__}) has none: use the Gaussian head "
+                "(policy_kwargs action_head='gaussian') or leave success_replay_trains_log_std=True"
+            )
+        return [p for p in self.policy.parameters() if p is not log_std]
 
     @property
     def replays_successes(self) -> bool:
@@ -930,11 +950,12 @@ class PFGRPO(IterationLearner):
         losses = []
         for _ in range(self.success_replay_steps):
             loss = self._success_replay_loss(replay, self.batch_size)
-            optimizer.zero_grad(set_to_none=True)
+            self.policy.zero_grad(set_to_none=True)  # also a frozen log-std's: no stale gradient reaches the surrogate
             loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            th.nn.utils.clip_grad_norm_(self._success_replay_parameters, self.max_grad_norm)
             optimizer.step()
             losses.append(float(loss.detach()))
+        self.policy.zero_grad(set_to_none=True)
         return {"train/replay_phase_loss_first": losses[0], "train/replay_phase_loss_last": losses[-1]}
 
     def _success_replay_loss(self, replay: SuccessReplay, batch_size: int) -> th.Tensor:
@@ -986,7 +1007,7 @@ class PFGRPO(IterationLearner):
     def _excluded_save_params(self) -> list[str]:
         return [
             *super()._excluded_save_params(), "progress_field", "group_env", "reference_policy", "_demos",
-            "success_replay", "success_replay_optimizer",
+            "success_replay", "success_replay_optimizer", "_success_replay_parameters",
         ]  # fmt: skip
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
