@@ -21,6 +21,9 @@ smoke:
   ablations: true          # the paper's loss ablations in progress_heads too (cheap here)
   hyperparams:
     ppo_dense: {n_envs: 2, n_steps: 400, batch_size: 200}
+    # 20 instead of 100 imitation steps per iteration: each also updates the field, and the arm's ~6
+    # iterations took 60 of the suite's 130 run-seconds (the tests run this suite twice, local and Ray)
+    pf_awr_online: {gradient_steps_per_iteration: 20}
 
 mw-dev:
   description: >
