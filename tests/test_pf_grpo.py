@@ -674,10 +674,28 @@ def test_success_replay_phase_imitates_the_stored_successes(weak_bc):
 @pytest.mark.parametrize("trains_log_std", [True, False])
 def test_success_replay_phase_moves_the_log_std_only_when_told(weak_bc, trains_log_std):
     model = quick_model(weak_bc, success_replay_steps=20, success_replay_trains_log_std=trains_log_std)
-    _, stats, _, _ = model.collect_and_score()  # scoring fills the store
+    episodes, stats, _, _ = model.collect_and_score()  # scoring fills the store
     assert stats.successes.any(), "the weak BC start should succeed sometimes"
     log_std, trunk = model.policy.head.log_std.detach().clone(), parameters(model)
-    model._train_on_success_replay(model.success_replay)
+    model._train_on_success_replay(model.success_replay, episodes)
     assert not torch.equal(parameters(model), trunk), "the phase moves the policy"
     assert torch.equal(model.policy.head.log_std.detach(), log_std) is not trains_log_std
     assert all(p.grad is None for p in model.policy.parameters()), "no gradient is left for the surrogate"
+
+
+def test_success_replay_target_kl_ends_the_phase_once_the_policy_has_moved_that_far(weak_bc):
+    free = quick_model(weak_bc, success_replay_steps=60, success_replay_learning_rate=1e-3)
+    episodes, stats, _, _ = free.collect_and_score()
+    assert stats.successes.any(), "the weak BC start should succeed sometimes"
+    unbounded = free._train_on_success_replay(free.success_replay, episodes)
+    assert unbounded["train/replay_phase_steps"] == 60 and unbounded["train/replay_phase_kl"] > 0
+    bound = unbounded["train/replay_phase_kl"] / 4  # reached well before the 60 steps
+    capped = quick_model(
+        weak_bc, success_replay_steps=60, success_replay_learning_rate=1e-3, success_replay_target_kl=bound
+    )
+    episodes, _, _, _ = capped.collect_and_score()
+    metrics = capped._train_on_success_replay(capped.success_replay, episodes)
+    assert metrics["train/replay_phase_steps"] < 60 and metrics["train/replay_phase_steps"] % 10 == 0
+    assert metrics["train/replay_phase_kl"] > bound  # the check that ended it
+    with pytest.raises(ValueError, match="success_replay_target_kl"):
+        quick_model(weak_bc, success_replay_steps=10, success_replay_target_kl=0.0)

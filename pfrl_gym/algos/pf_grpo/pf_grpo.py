@@ -84,6 +84,11 @@ PROGRESS_GROUPS = ("all", "uniform")
 #: without its chunk-to-chunk jitter
 PROGRESS_CREDITS = ("chunk", "episode")
 
+#: the success-replay phase measures its KL (``success_replay_target_kl``) every this many steps ...
+REPLAY_KL_CHECK_EVERY = 10
+#: ... on at most this many of the iteration's decision steps (one forward pass of the policy)
+REPLAY_KL_PROBE_ROWS = 2048
+
 
 def episode_progress(progress: Sequence[np.ndarray]) -> list[np.ndarray]:
     """Each episode's ``A_prog`` replaced by its mean over the episode's chunks, on every chunk.
@@ -407,6 +412,11 @@ class PFGRPO(IterationLearner):
         state-independent log-std. Its NLL steps pull the spread toward the replayed chunks' own spread
         (so rollouts explore less, iteration after iteration); ``False`` leaves the spread to the surrogate
         and moves the rest of the policy only. Only meaningful with ``success_replay_steps`` and a Gaussian head.
+    :param success_replay_target_kl: a bound on how far the replay phase moves the policy in one iteration:
+        every ``REPLAY_KL_CHECK_EVERY`` steps the approx KL (``E[(r - 1) - log r]``, the surrogate's estimator)
+        between the policy as the surrogate left it and the current one is measured on up to
+        ``REPLAY_KL_PROBE_ROWS`` of the iteration's own decision steps, and the phase ends once it exceeds this
+        value (``None``: the phase always runs its ``success_replay_steps``; its KL is logged either way).
     :param kl_coef: weight of a KL penalty to the starting policy (0: none).
     :param ent_coef: entropy bonus (0: none).
     :param temperature: sampling temperature of rollouts (std / logits scale); the ratio uses the same.
@@ -476,6 +486,7 @@ class PFGRPO(IterationLearner):
         success_replay_beta: float | None = None,
         success_replay_weight_max: float = 20.0,
         success_replay_trains_log_std: bool = True,
+        success_replay_target_kl: float | None = None,
         kl_coef: float = 0.0,
         ent_coef: float = 0.0,
         temperature: float = 1.0,
@@ -538,6 +549,9 @@ class PFGRPO(IterationLearner):
         self.success_replay_beta = success_replay_beta
         self.success_replay_weight_max = float(success_replay_weight_max)
         self.success_replay_trains_log_std = bool(success_replay_trains_log_std)
+        if success_replay_target_kl is not None and not success_replay_target_kl > 0:
+            raise ValueError(f"success_replay_target_kl must be positive (or None), got {success_replay_target_kl!r}")
+        self.success_replay_target_kl = None if success_replay_target_kl is None else float(success_replay_target_kl)
         if self.replays_successes and success_replay_beta is not None and lambda_prog == 0:
             raise ValueError(
                 "success_replay_beta weights replayed steps by A_prog, which plain GRPO (lambda_prog=0) does not "
@@ -859,7 +873,7 @@ class PFGRPO(IterationLearner):
         metrics = self._train_surrogate(episodes, advantages, stats)
         replay = self.success_replay
         if self.success_replay_optimizer is not None and replay is not None and len(replay):
-            metrics.update(self._train_on_success_replay(replay))
+            metrics.update(self._train_on_success_replay(replay, episodes))
         return metrics
 
     def _train_surrogate(
@@ -944,19 +958,52 @@ class PFGRPO(IterationLearner):
             metrics["train/replay_loss"] = float(np.mean(replay_losses))
         return metrics
 
-    def _train_on_success_replay(self, replay: SuccessReplay) -> dict[str, float]:
-        """``success_replay_steps`` imitation steps on the replay alone, with the replay phase's own optimiser."""
+    def _train_on_success_replay(self, replay: SuccessReplay, episodes: Sequence[GroupEpisode]) -> dict[str, float]:
+        """Up to ``success_replay_steps`` imitation steps on the replay alone, with the phase's own optimiser,
+        ended early once the policy has moved ``success_replay_target_kl`` from where the surrogate left it."""
         optimizer = self.success_replay_optimizer
-        losses = []
-        for _ in range(self.success_replay_steps):
+        probe = self._replay_kl_probe(episodes)
+        losses, kl = [], 0.0
+        for step in range(1, self.success_replay_steps + 1):
             loss = self._success_replay_loss(replay, self.batch_size)
             self.policy.zero_grad(set_to_none=True)  # also a frozen log-std's: no stale gradient reaches the surrogate
             loss.backward()
             th.nn.utils.clip_grad_norm_(self._success_replay_parameters, self.max_grad_norm)
             optimizer.step()
             losses.append(float(loss.detach()))
+            checks = self.success_replay_target_kl is not None and step % REPLAY_KL_CHECK_EVERY == 0
+            if checks or step == self.success_replay_steps:
+                kl = self._replay_phase_kl(probe)
+                if checks and kl > self.success_replay_target_kl:
+                    break
         self.policy.zero_grad(set_to_none=True)
-        return {"train/replay_phase_loss_first": losses[0], "train/replay_phase_loss_last": losses[-1]}
+        return {
+            "train/replay_phase_loss_first": losses[0],
+            "train/replay_phase_loss_last": losses[-1],
+            "train/replay_phase_steps": float(len(losses)),
+            "train/replay_phase_kl": kl,
+        }
+
+    def _replay_kl_probe(self, episodes: Sequence[GroupEpisode]) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """Up to ``REPLAY_KL_PROBE_ROWS`` of the iteration's decision steps and their log-probabilities under the
+        policy as the surrogate left it: the reference of the replay phase's KL."""
+        observations = np.concatenate([e.observations[:-1] for e in episodes])
+        actions = np.concatenate([e.actions for e in episodes])
+        if len(actions) > REPLAY_KL_PROBE_ROWS:
+            rows = np.random.default_rng(self.iteration).choice(len(actions), REPLAY_KL_PROBE_ROWS, replace=False)
+            observations, actions = observations[rows], actions[rows]
+        observations = th.as_tensor(observations, device=self.device)
+        actions = th.as_tensor(actions, device=self.device)
+        with th.no_grad():
+            log_probs = self.policy.evaluate_actions(observations, actions, self.temperature)[0]
+        return observations, actions, log_probs
+
+    def _replay_phase_kl(self, probe: tuple[th.Tensor, th.Tensor, th.Tensor]) -> float:
+        """Approx KL from the probe's reference policy to the current one (the surrogate's estimator)."""
+        observations, actions, reference_log_probs = probe
+        with th.no_grad():
+            log_ratio = self.policy.evaluate_actions(observations, actions, self.temperature)[0] - reference_log_probs
+            return float((th.exp(log_ratio) - 1 - log_ratio).mean())
 
     def _success_replay_loss(self, replay: SuccessReplay, batch_size: int) -> th.Tensor:
         """Weighted mean negative log-likelihood of ``batch_size`` replayed successful chunks (``SuccessReplay``)."""
