@@ -456,19 +456,21 @@ def test_dense_reward_agreement():
     assert "progress/dense_corr_failure" not in dense_reward_agreement(episodes, [values[0], None, None])
 
 
-def test_progress_only_in_uniform_groups(weak_bc):
-    episodes, stats, advantages, _ = _first_iteration(weak_bc, progress_groups="uniform")
+@pytest.mark.parametrize("progress_groups", ["uniform", "mixed"])
+def test_progress_only_in_chosen_groups(weak_bc, progress_groups):
+    episodes, stats, advantages, _ = _first_iteration(weak_bc, progress_groups=progress_groups)
     _, _, everywhere, _ = _first_iteration(weak_bc)
     group_advantage = grpo_advantages(stats.successes).reshape(-1)
     mixed = stats.successes.any(axis=1) & ~stats.successes.all(axis=1)
     assert mixed.any() and not mixed.all(), "the first iteration should hold a mixed and a uniform group"
     for j, episode in enumerate(episodes):
-        if mixed[episode.group]:  # GRPO has a signal here: A_GRPO alone
+        if mixed[episode.group] == (progress_groups == "uniform"):  # A_GRPO alone (0 in a uniform group)
             np.testing.assert_allclose(advantages[j], group_advantage[j], atol=1e-6)
         else:
             np.testing.assert_allclose(advantages[j], everywhere[j], atol=1e-5)
+            assert not np.allclose(advantages[j], group_advantage[j]), "A_prog should be added here"
     with pytest.raises(ValueError, match="progress_groups"):
-        quick_model(weak_bc, progress_groups="mixed")
+        quick_model(weak_bc, progress_groups="successful")
     with pytest.raises(ValueError, match="progress_horizon"):
         quick_model(weak_bc, progress_horizon=0)
 

@@ -76,9 +76,11 @@ FAILURE_GOALS = ("prototype", "group", "none")
 #: or the change of the env's own dense reward over each chunk (:func:`dense_progress`), a privileged
 #: oracle that says what a per-chunk progress term can add where the shaping is a good one
 PROGRESS_SOURCES = ("field", "dense")
-#: the groups whose rollouts get ``A_prog``: all of them (the paper), or only those where ``A_GRPO``
-#: is 0 because every rollout succeeded or every one failed (the progress term fills GRPO's silence)
-PROGRESS_GROUPS = ("all", "uniform")
+#: the groups whose rollouts get ``A_prog``: all of them (the paper); only those where ``A_GRPO``
+#: is 0 because every rollout succeeded or every one failed (``"uniform"``: the progress term fills GRPO's
+#: silence); or only those with both outcomes (``"mixed"``: the progress term refines GRPO's credit and an
+#: all-fail group moves nothing, as in GRPO)
+PROGRESS_GROUPS = ("all", "uniform", "mixed")
 #: the credit ``A_prog`` gives: per chunk (eq. progress_advantage, the paper), or each episode's mean over
 #: its chunks given to every chunk of it (:func:`episode_progress`): the field's ranking of whole rollouts
 #: without its chunk-to-chunk jitter
@@ -804,9 +806,9 @@ class PFGRPO(IterationLearner):
             metrics["rollout/failure_credit_mean"] = float(rewards[failed].mean()) if failed.any() else 0.0
             metrics["rollout/groups_with_signal"] = float((rewards.std(axis=1) > 0).mean())
         group_advantage = grpo_advantages(rewards, self.advantage_normalization).reshape(-1)
-        if progress is not None and self.progress_groups == "uniform":
-            mixed = stats.mixed_groups
-            progress = [np.zeros_like(p) if mixed[e.group] else p for p, e in zip(progress, episodes, strict=True)]
+        if progress is not None and self.progress_groups != "all":
+            silenced = stats.mixed_groups if self.progress_groups == "uniform" else ~stats.mixed_groups
+            progress = [np.zeros_like(p) if silenced[e.group] else p for p, e in zip(progress, episodes, strict=True)]
         advantages = []
         for j, episode in enumerate(episodes):
             advantage = np.zeros(episode.num_steps, dtype=np.float32)
