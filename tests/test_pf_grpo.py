@@ -313,6 +313,22 @@ def test_target_kl_stops_the_epochs_early(weak_bc):
     assert guarded["train/n_updates"] < free["train/n_updates"]
 
 
+def test_an_iteration_without_signal_leaves_the_policy_alone(weak_bc):
+    """All-zero advantages (e.g. every group failed under GRPO) take no optimiser step: Adam's momentum from
+    the iteration before would otherwise keep moving the policy."""
+    model = quick_model(weak_bc, lambda_prog=0.0)
+    episodes, stats, advantages, _ = model.collect_and_score()
+    model.train(episodes, [a + 1.0 for a in advantages], stats)  # an update with a signal leaves momentum behind
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    updates = model._n_updates
+    silent = model.train(episodes, [np.zeros_like(a) for a in advantages], stats)
+    assert silent["train/no_signal"] == 1.0 and silent["train/epochs"] == 0.0 and model._n_updates == updates
+    for old, new in zip(before, model.policy.parameters(), strict=True):
+        torch.testing.assert_close(new.detach(), old, rtol=0, atol=0)
+    entropy_only = quick_model(weak_bc, lambda_prog=0.0, ent_coef=0.01)  # the entropy term still has a gradient
+    assert entropy_only.train(episodes, [np.zeros_like(a) for a in advantages], stats)["train/no_signal"] == 0.0
+
+
 def test_log_std_learning_rate_moves_the_log_std_alone_and_survives_save_and_load(weak_bc, tmp_path):
     episodes, stats, advantages, _ = quick_model(weak_bc).collect_and_score()
 

@@ -878,6 +878,12 @@ class PFGRPO(IterationLearner):
             metrics.update(self._train_on_success_replay(replay, episodes))
         return metrics
 
+    def _has_learning_signal(self, kept_advantages: np.ndarray, replay: SuccessReplay | None) -> bool:
+        """Whether the surrogate's loss has a gradient: a non-zero advantage, or a KL, entropy or replay term."""
+        if self.kl_coef > 0 or self.ent_coef != 0 or replay is not None:
+            return True
+        return bool(np.any(kept_advantages != 0))
+
     def _train_surrogate(
         self, episodes: Sequence[GroupEpisode], advantages: Sequence[np.ndarray], stats: RolloutStats | None = None
     ) -> dict[str, float]:
@@ -894,17 +900,24 @@ class PFGRPO(IterationLearner):
         metrics = {"train/kept_fraction": float(len(kept) / max(len(weights_np), 1))}
         if len(kept) == 0:  # nothing to learn from this iteration (every group uniform and skipped)
             return {**metrics, "train/n_updates": float(self._n_updates), "train/epochs": 0.0}
+        replay = self.success_replay if self.success_replay_coef > 0 and len(self.success_replay) else None
+        kept_advantages = np.concatenate(advantages)[kept]
+        if not self._has_learning_signal(kept_advantages, replay):
+            # every term of the loss has a zero gradient (all groups failed or all succeeded under plain GRPO, or
+            # A_prog kept out of them), yet an optimiser step would still move the policy by Adam's momentum from
+            # the last iteration with a signal (measured on ALOHA insertion: approx KL 0.24-0.78 in such
+            # iterations, benchmarks/aloha-ft-nosignal/notes.md): no step is taken
+            return {**metrics, "train/n_updates": float(self._n_updates), "train/epochs": 0.0, "train/no_signal": 1.0}
         observations = th.as_tensor(np.concatenate([e.observations[:-1] for e in episodes])[kept], device=device)
         actions = th.as_tensor(np.concatenate([e.actions for e in episodes])[kept], device=device)
         old_log_probs = th.as_tensor(np.concatenate([e.log_probs for e in episodes])[kept], device=device)
-        advantage = th.as_tensor(np.concatenate(advantages)[kept], device=device)
+        advantage = th.as_tensor(kept_advantages, device=device)
         weights = th.as_tensor(weights_np[kept], device=device)
         reference_log_probs = None
         if self.kl_coef > 0:
             with th.no_grad():
                 reference_log_probs = self.reference_policy.evaluate_actions(observations, actions, self.temperature)[0]
         losses, kls, clipped, entropies, replay_losses = [], [], [], [], []
-        replay = self.success_replay if self.success_replay_coef > 0 and len(self.success_replay) else None
         n, epochs, stopped = len(advantage), 0, False
         for _ in range(self.n_epochs):
             for index in th.randperm(n, device=device).split(self.batch_size):
@@ -953,6 +966,7 @@ class PFGRPO(IterationLearner):
                 "train/advantage_std": float(advantage.std()),
                 "train/epochs": float(epochs),
                 "train/early_stopped": float(stopped),
+                "train/no_signal": 0.0,
                 "train/n_updates": float(self._n_updates),
             }
         )
