@@ -51,7 +51,10 @@
 # each iteration's surrogate epochs, 100 imitation steps on the last ~20k successful decision steps, weighted by
 # exp(A_prog / 1.5) (pfrl_gym/algos/pf_grpo/success_replay.py). One seed on mw-ft-held-relative-long's 8 tasks
 # (benchmarks/mw-ft-held-relative-long-replay-k100/notes.md): it lifts basketball's plateau and pick-place-wall but
-# loses pick-out-of-hole, so it is not a default until more seeds say where it pays.
+# loses pick-out-of-hole, so it is not a default until more seeds say where it pays. Neither keeping the log-std out of
+# the phase (success_replay_trains_log_std: false; pick-out-of-hole 0.76) nor ending the phase at an approx KL of 0.2
+# (success_replay_target_kl: 0.2, about 10 steps; 0.70) gives pick-out-of-hole back (0.90 without replay), seed 0:
+# benchmarks/mw-ft-held-relative-long-replay-k100-fixstd/notes.md, benchmarks/mw-ft-held-relative-long-replay-k100-kl0.2/notes.md.
 # MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
