@@ -10,7 +10,7 @@ description: >
 tasks:
   - pfrl_gym/AlohaInsertion-v0
   - pfrl_gym/AlohaTransferCube-v0
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]  # 3 and 4 on insertion only (added when seeds 0-2 tied)
 arms: [bc, bc_pf_grpo]
 demos: 50
 demo_noise:
