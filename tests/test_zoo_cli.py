@@ -398,6 +398,10 @@ def test_config_entries_resolve_exact_id_then_pattern_then_default(tmp_path):
     assert ppo.env_kwargs == {"reward_type": "dense"} and ppo.source.endswith("ppo.yml:pfrl_gym/MetaWorld-*-v3")
     pf_grpo = resolve_config(get_algo("pf_grpo"), "pfrl_gym/MetaWorld-basketball-v3").hyperparams
     assert pf_grpo["progress_credit"] == "episode" and pf_grpo["stall_patience"] == 20
+    for aloha in ("pfrl_gym/AlohaInsertion-v0", "pfrl_gym/AlohaTransferCube-v0"):  # benchmarks/aloha-ft/notes.md
+        pf_grpo = resolve_config(get_algo("pf_grpo"), aloha).hyperparams
+        chosen = (pf_grpo["progress_groups"], pf_grpo["progress_credit"], pf_grpo["temperature"])
+        assert chosen == ("mixed", "episode", 0.25)
     conf = tmp_path / "only_metaworld.yml"
     conf.write_text('"pfrl_gym/MetaWorld-*-v3": {n_timesteps: 10}\n')
     with pytest.raises(ZooError, match="no pattern matching it and no 'default' entry"):

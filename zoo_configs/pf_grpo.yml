@@ -19,6 +19,7 @@
 # 8 tasks (mean 0.64 vs GRPO 0.67) where the paper's rule lost 6 and tied 2 (0.51 vs 0.65, 2 seeds, an
 # earlier machine): benchmarks/mw-ft-targets-none/notes.md, benchmarks/online-guards/notes.md (third pilot).
 # Not measured from PF-AWR starts; MT10 inherits it (benchmarks/mt10/notes.md); ALOHA and PointReach keep the paper's.
+# (ALOHA's own entry below changes which groups get A_prog and its credit.)
 # On Meta-World every chunk of a rollout gets the rollout's mean A_prog (progress_credit: episode; the paper's
 # per-chunk credit is progress_credit: chunk, the class default): summed over a rollout A_prog ranks a group's
 # rollouts as success does, but chunk to chunk it jitters at 5-9x that signal (benchmarks/probes/
@@ -119,7 +120,15 @@ pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration a
 # ALOHA: a BC start's calibrated std at temperature 1 gave no group of 8 with mixed outcomes (GRPO has
 # no signal); 0.25 gave the most (transfer-cube 80%, insertion 30%): benchmarks/rollout_temperature_aloha.md.
 # Meta-World keeps 1.0, where it gives the most (63% vs 48% at 0.5): benchmarks/rollout_temperature.md.
+# ALOHA: A_prog only in groups with a success and a failure (progress_groups: mixed), each rollout's mean A_prog on
+# all its chunks (progress_credit: episode). From the 50-demo BC starts at 192k env steps (benchmarks/aloha-ft/notes.md)
+# insertion ended at 0.90 / 0.98 / 0.46 / 0.92 / 0.80 (seeds 0-4, mean 0.81; GRPO 0.80) where the paper's advantage
+# ended seeds 0-2 at 0.36 / 0.86 / 0.12 (0.45): A_prog in all-fail groups (81-94% of a weak seed's groups) and its
+# per-chunk jitter (std 1.3-1.9 against |A_GRPO| about 1; the field's VOC on failures 0.44 or lower) cost more than
+# they gave. A tie with GRPO, not a win. Results in benchmarks/ made before 2026-12-24 used the paper's advantage on ALOHA.
 pfrl_gym/AlohaTransferCube-v0: &aloha
   <<: *default
   temperature: 0.25
+  progress_groups: mixed
+  progress_credit: episode
 pfrl_gym/AlohaInsertion-v0: *aloha
