@@ -122,7 +122,7 @@ pfrl_gym/MetaWorld-MT10-v3:   # Meta-World MT10: the 10 groups of an iteration a
 # Meta-World keeps 1.0, where it gives the most (63% vs 48% at 0.5): benchmarks/rollout_temperature.md.
 # ALOHA: A_prog only in groups with a success and a failure (progress_groups: mixed), each rollout's mean A_prog on
 # all its chunks (progress_credit: episode). From the 50-demo BC starts at 192k env steps (benchmarks/aloha-ft/notes.md)
-# insertion ended at 0.90 / 0.98 / 0.46 / 0.92 / 0.80 (seeds 0-4, mean 0.81; GRPO 0.80) where the paper's advantage
+# insertion ended at 0.90 / 0.98 / 0.46 / 0.92 / 0.80 / 0.74 / 0.62 (seeds 0-6, mean 0.77; GRPO 0.77) where the paper's advantage
 # ended seeds 0-2 at 0.36 / 0.86 / 0.12 (0.45): A_prog in all-fail groups (81-94% of a weak seed's groups) and its
 # per-chunk jitter (std 1.3-1.9 against |A_GRPO| about 1; the field's VOC on failures 0.44 or lower) cost more than
 # they gave. A tie with GRPO, not a win. Results in benchmarks/ made before 2026-12-24 used the paper's advantage on ALOHA.

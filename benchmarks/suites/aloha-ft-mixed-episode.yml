@@ -11,7 +11,7 @@ description: >
 tasks:
   - pfrl_gym/AlohaInsertion-v0
   - pfrl_gym/AlohaTransferCube-v0
-seeds: [0, 1, 2, 3, 4]  # 3 and 4 on insertion only (added when seeds 0-2 tied)
+seeds: [0, 1, 2, 3, 4, 5, 6]  # 3-6 on insertion only (3 and 4 added when seeds 0-2 tied, 5 and 6 when 0-4 tied)
 arms: [bc, bc_grpo, bc_pf_grpo]  # bc_grpo: aloha-ft-nosignal's GRPO runs (the same runs, adopted)
 demos: 50
 demo_noise:
