@@ -5,6 +5,8 @@
 # regime: 20 iterations of 32 rollouts (up to 300 steps each), six evaluations on 50 seeded episodes.
 # Everything else is the zoo configs (pf_grpo / grpo: rollout temperature 0.25 on ALOHA,
 # benchmarks/rollout_temperature_aloha.md; PF-GRPO keeps the paper's per-chunk credit and failure targets).
+# Its committed results were made so; since 2026-12-24 ALOHA's PF-GRPO zoo entry gives A_prog only to mixed groups and
+# per rollout, and GRPO takes no step without a signal, so a rerun runs those (benchmarks/aloha-ft/notes.md).
 description: >
   ALOHA transfer-cube and insertion from the aloha suite's 50-demo BC starts: BC -> GRPO vs BC -> PF-GRPO
   at 192k env steps (20 iterations of 32 rollouts when every rollout runs its 300 steps).
