@@ -284,6 +284,17 @@ def clipped_surrogate(
     return surrogate
 
 
+def approx_kl(log_ratio: th.Tensor) -> th.Tensor:
+    """Mean of ``(r - 1) - log r`` over samples, ``r = exp(log_ratio)``: the low-variance, never negative
+    estimator of ``KL(old || new)`` from samples of the old policy (SB3 PPO's ``approx_kl``)."""
+    return (th.exp(log_ratio) - 1 - log_ratio).mean()
+
+
+def _decision_steps(episodes: Sequence[GroupEpisode]) -> tuple[np.ndarray, np.ndarray]:
+    """The observations the policy acted on and the chunks it chose, all episodes' decision steps in a row."""
+    return np.concatenate([e.observations[:-1] for e in episodes]), np.concatenate([e.actions for e in episodes])
+
+
 def _rebuilt_with_head(
     field: ProgressField, field_kwargs: dict[str, Any], seed: int | None, path: str | os.PathLike
 ) -> ProgressField:
@@ -898,18 +909,15 @@ class PFGRPO(IterationLearner):
         weights_np = self.sample_weights(episodes, stats)
         kept = np.flatnonzero(weights_np > 0)
         metrics = {"train/kept_fraction": float(len(kept) / max(len(weights_np), 1))}
-        if len(kept) == 0:  # nothing to learn from this iteration (every group uniform and skipped)
-            return {**metrics, "train/n_updates": float(self._n_updates), "train/epochs": 0.0}
         replay = self.success_replay if self.success_replay_coef > 0 and len(self.success_replay) else None
         kept_advantages = np.concatenate(advantages)[kept]
-        if not self._has_learning_signal(kept_advantages, replay):
-            # every term of the loss has a zero gradient (all groups failed or all succeeded under plain GRPO, or
-            # A_prog kept out of them), yet an optimiser step would still move the policy by Adam's momentum from
-            # the last iteration with a signal (measured on ALOHA insertion: approx KL 0.24-0.78 in such
-            # iterations, benchmarks/aloha-ft-nosignal/notes.md): no step is taken
+        if len(kept) == 0 or not self._has_learning_signal(kept_advantages, replay):
+            # nothing to learn from: every group uniform and skipped, or every term of the loss with a zero
+            # gradient (all groups failed or all succeeded under plain GRPO, or A_prog kept out of them). An
+            # optimiser step would still move the policy by Adam's momentum from the last iteration with a signal
+            # (ALOHA insertion: approx KL 0.24-0.78 in such iterations, benchmarks/aloha-ft-nosignal/notes.md)
             return {**metrics, "train/n_updates": float(self._n_updates), "train/epochs": 0.0, "train/no_signal": 1.0}
-        observations = th.as_tensor(np.concatenate([e.observations[:-1] for e in episodes])[kept], device=device)
-        actions = th.as_tensor(np.concatenate([e.actions for e in episodes])[kept], device=device)
+        observations, actions = (th.as_tensor(a[kept], device=device) for a in _decision_steps(episodes))
         old_log_probs = th.as_tensor(np.concatenate([e.log_probs for e in episodes])[kept], device=device)
         advantage = th.as_tensor(kept_advantages, device=device)
         weights = th.as_tensor(weights_np[kept], device=device)
@@ -925,8 +933,8 @@ class PFGRPO(IterationLearner):
                 log_ratio = log_prob - old_log_probs[index]
                 ratio = th.exp(log_ratio)
                 with th.no_grad():
-                    approx_kl = float(((ratio - 1) - log_ratio).mean())
-                if self.target_kl is not None and approx_kl > 1.5 * self.target_kl:
+                    kl = float(approx_kl(log_ratio))
+                if self.target_kl is not None and kl > 1.5 * self.target_kl:
                     stopped = True  # SB3 PPO: this minibatch is not applied
                     break
                 surrogate = clipped_surrogate(
@@ -946,7 +954,7 @@ class PFGRPO(IterationLearner):
                 self.policy.optimizer.step()
                 with th.no_grad():
                     losses.append(float(loss))
-                    kls.append(approx_kl)
+                    kls.append(kl)
                     outside = (ratio < 1 - self.clip_range_low) | (ratio > 1 + self.clip_range_high)
                     clipped.append(float(outside.float().mean()))
                     entropies.append(float(entropy.mean()))
@@ -955,11 +963,11 @@ class PFGRPO(IterationLearner):
                 break
             epochs += 1
         if self.verbose >= 1 and stopped:
-            print(f"iteration {self.iteration}: early stop in epoch {epochs + 1} at approx KL {approx_kl:.3f}")
+            print(f"iteration {self.iteration}: early stop in epoch {epochs + 1} at approx KL {kl:.3f}")
         metrics.update(
             {
                 "train/policy_loss": float(np.mean(losses)) if losses else float("nan"),
-                "train/approx_kl": float(np.mean(kls)) if kls else approx_kl,
+                "train/approx_kl": float(np.mean(kls)) if kls else kl,
                 "train/clip_fraction": float(np.mean(clipped)) if clipped else 0.0,
                 "train/entropy": float(np.mean(entropies)) if entropies else float("nan"),
                 "train/advantage_mean": float(advantage.mean()),
@@ -1003,8 +1011,7 @@ class PFGRPO(IterationLearner):
     def _replay_kl_probe(self, episodes: Sequence[GroupEpisode]) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         """Up to ``REPLAY_KL_PROBE_ROWS`` of the iteration's decision steps and their log-probabilities under the
         policy as the surrogate left it: the reference of the replay phase's KL."""
-        observations = np.concatenate([e.observations[:-1] for e in episodes])
-        actions = np.concatenate([e.actions for e in episodes])
+        observations, actions = _decision_steps(episodes)
         if len(actions) > REPLAY_KL_PROBE_ROWS:
             rows = np.random.default_rng(self.iteration).choice(len(actions), REPLAY_KL_PROBE_ROWS, replace=False)
             observations, actions = observations[rows], actions[rows]
@@ -1019,7 +1026,7 @@ class PFGRPO(IterationLearner):
         observations, actions, reference_log_probs = probe
         with th.no_grad():
             log_ratio = self.policy.evaluate_actions(observations, actions, self.temperature)[0] - reference_log_probs
-            return float((th.exp(log_ratio) - 1 - log_ratio).mean())
+            return float(approx_kl(log_ratio))
 
     def _success_replay_loss(self, replay: SuccessReplay, batch_size: int) -> th.Tensor:
         """Weighted mean negative log-likelihood of ``batch_size`` replayed successful chunks (``SuccessReplay``)."""
