@@ -42,8 +42,8 @@
 # (benchmarks/probes/stall_truncation_trained.md). With mw-ft's seed 2: 0.685 vs GRPO 0.642 over 24 paired runs
 # (benchmarks/mw-ft/notes.md); on three tasks nothing was tuned on 0.92 vs 0.84, 2 seeds
 # (benchmarks/mw-ft-dev/notes.md). From mw-ft's PF-AWR starts (seed 0; that probe had their field end 5 of 33
-# assembly successes early) PF-GRPO with it goes 0.47 -> 0.69, above the start on all 8 tasks. Not measured on MT10
-# or from competent starts.
+# assembly successes early) PF-GRPO with it goes 0.47 -> 0.69, above the start on all 8 tasks. On MT10 (benchmarks/mt10-long,
+# 3 seeds at 640k) it ended 12% of the rollouts early; no run of it there without the stop. Not measured from competent starts.
 # Group starts cycle through the variations (start_sampling: cycle, the class default). Drawing them by learnability
 # instead (start_sampling: learnability, start_pool: 50; pfrl_gym/algos/start_curriculum.py) halved mw-ft's all-fail
 # groups (0.21 -> 0.12) but left success where it was (seed 0: PF-GRPO 0.713 -> 0.738 final, 0.678 -> 0.663 over the
@@ -56,7 +56,8 @@
 # the phase (success_replay_trains_log_std: false; pick-out-of-hole 0.76) nor ending the phase at an approx KL of 0.2
 # (success_replay_target_kl: 0.2, about 10 steps; 0.70) gives pick-out-of-hole back (0.90 without replay), seed 0:
 # benchmarks/mw-ft-held-relative-long-replay-k100-fixstd/notes.md, benchmarks/mw-ft-held-relative-long-replay-k100-kl0.2/notes.md.
-# MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82. Results in benchmarks/ made before 2026-12-17 used
+# MT10 (seed 0, benchmarks/mt10/notes.md): BC 0.80 -> 0.82 at 120k env steps; at 640k from BC on held, relative-position
+# demos (3 seeds, benchmarks/mt10-long/notes.md, stall stop included): BC 0.88 -> PF-GRPO 0.94, GRPO 0.91. Results in benchmarks/ made before 2026-12-17 used
 # per-chunk credit: a rerun of those suites reruns their PF-GRPO arms with this default. The entry below is a
 # pattern, so every Meta-World task gets these settings, not only the ones this file names.
 
