@@ -7,7 +7,7 @@
 # inherits the Meta-World settings: episode credit, failure_targets none, stall_patience 20). Chosen before running.
 description: >
   MT10 as one multi-task policy, from BC on 100 demos held 100 steps past success with relative positions,
-  online arms at 640k env steps (about 16-40 iterations of 10 groups x 8), 5 evaluation points; 3 seeds.
+  online arms at 640k env steps (at least 16 iterations of 10 groups x 8, more when rollouts end early), 5 evaluation points; 3 seeds.
 tasks: [pfrl_gym/MetaWorld-MT10-v3]
 seeds: [0, 1, 2]
 arms: [bc, bc_grpo, bc_pf_grpo]
