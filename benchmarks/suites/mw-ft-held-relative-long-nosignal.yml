@@ -4,8 +4,9 @@
 # still moved the policy by Adam's momentum from the iteration before. PF-GRPO with A_prog in every group always
 # has a signal, so its runs there stand; GRPO's may not. This suite says how much of PF-GRPO's seed-0 lead on that
 # suite (0.890 vs 0.818) the drift made. All else is mw-ft-held-relative-long (its BC starts reproduce exactly).
+# Session 34 (2026-12-24): seeds 1 and 2 added, so that the suite's 3-seed GRPO figures all follow the fix.
 description: >
-  mw-ft-held-relative-long's BC -> GRPO arm, seed 0, after the fix that an iteration without a learning signal
+  mw-ft-held-relative-long's BC -> GRPO arm, 3 seeds, after the fix that an iteration without a learning signal
   takes no optimiser step.
 tasks:
   - pfrl_gym/MetaWorld-assembly-v3
@@ -16,7 +17,7 @@ tasks:
   - pfrl_gym/MetaWorld-pick-place-wall-v3
   - pfrl_gym/MetaWorld-push-v3
   - pfrl_gym/MetaWorld-shelf-place-v3
-seeds: [0]
+seeds: [0, 1, 2]
 arms: [bc, bc_grpo]
 demos: 10
 demo_noise: 0.3
