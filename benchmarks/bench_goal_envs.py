@@ -143,7 +143,10 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
         plot_goal_value_maps(
             maps, goal, folder / "value_map.png", maze_walls(probe), f"V(ag, g) of {arm} on {env_id}, seed {seed}"
         )
+    from pfrl_gym.zoo.provenance import git_commit
+
     result = {
+        "commit": git_commit(Path(__file__).resolve().parent),
         "field_config": dict(vars(env.progress_field.config)) if progress else None,
         "env": env_id,
         "arm": arm,
@@ -230,8 +233,12 @@ def report(envs: list[str], arms: list[str], seeds: int, steps: int | None, comm
                 curves.append(f"- {env_id}, {arm}, seed {r['seed']}: {points} (at {at})")
         if any(e == env_id for e, _, _ in results):
             plot_curves(env_id, arms, results)
+    commits = sorted({r.get("commit", "not recorded") for r in results.values()})
     body = f"""
 `{command}`
+
+Code of the runs (commit of each run's checkout; runs made before commits were recorded say "not
+recorded"): {", ".join(commits)}.
 
 SB3 SAC defaults (`MultiInputPolicy`, gamma 0.99), sparse rewards (PointMaze with
 `continuing_task=False`: the episode ends at the goal); arms as in the script's docstring. Final
