@@ -15,7 +15,10 @@ except ``learning_starts``: one full episode (at least 100 steps), which HER nee
 
 Variant arms (``--arms``): ``sac_progress_terminal`` and ``sac_her_progress_terminal``, the progress
 arms with the field's eq. pf_step exact for the hindsight successes (``success_targets="terminal"``,
-the paper's calibration and the wrapper's default before it became ``"upper"``).
+the paper's calibration and the wrapper's default before it became ``"upper"``);
+``sac_progress_replay`` and ``sac_her_progress_replay``, the progress arms with
+:class:`~pfrl_gym.wrappers.ProgressReplayBuffer` (every sampled transition re-scored by the current
+field, real ones included; ``n_sampled_goal`` 0 and 4).
 
 Each run evaluates the deterministic policy on ``--eval-episodes`` fresh episodes (reset seeds
 10_000 + i, the same for every arm) at ``--curve-points`` points; success is the env's
@@ -45,7 +48,7 @@ ENV_STEPS = {  # default budgets per env
     "FetchPush-v4": 200_000,
 }
 ARMS = ("sac", "sac_progress", "sac_her", "sac_her_progress")
-VARIANT_ARMS = ("sac_progress_terminal", "sac_her_progress_terminal")
+VARIANT_ARMS = ("sac_progress_terminal", "sac_her_progress_terminal", "sac_progress_replay", "sac_her_progress_replay")
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
 
@@ -103,7 +106,14 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
         field_kwargs = {"success_targets": "terminal"} if arm.endswith("_terminal") else {}
         env = ProgressRewardWrapper(env, mode="add", gamma=0.99, field_kwargs=field_kwargs)
     kwargs = {}
-    if "her" in arm:
+    if arm.endswith("_replay"):
+        from pfrl_gym.wrappers import ProgressReplayBuffer
+
+        n_sampled_goal = 4 if "her" in arm else 0
+        kwargs = dict(
+            replay_buffer_class=ProgressReplayBuffer, replay_buffer_kwargs=dict(n_sampled_goal=n_sampled_goal)
+        )
+    elif "her" in arm:
         kwargs = dict(
             replay_buffer_class=HerReplayBuffer,
             replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future", copy_info_dict=progress),

@@ -355,7 +355,13 @@ def test_discounted_shaping_is_potential_based_identity(pretrained_field):
 
 
 @pytest.fixture(scope="module")
-def fetch_field() -> ProgressField:
+def robotics_envs() -> None:
+    """gymnasium-robotics' envs (FetchReach) registered, whichever test of the module runs first."""
+    gym.register_envs(pytest.importorskip("gymnasium_robotics"))
+
+
+@pytest.fixture(scope="module")
+def fetch_field(robotics_envs) -> ProgressField:
     env = gym.make("FetchReach-v4")
     field = ProgressField(feature_dim=3, hidden_dim=64, seed=0, losses=("td", "step", "sub"))
     rng = np.random.default_rng(0)
@@ -418,7 +424,7 @@ def test_vec_wrapper_compute_reward_matches_the_one_env_wrapper(fetch_field):
     assert venv.env_method("get_wrapper_attr", "spec")[0].id == "FetchReach-v4"
 
 
-def test_sac_with_her_replay_buffer_trains_on_the_wrapped_fetch_reach(monkeypatch):
+def test_sac_with_her_replay_buffer_trains_on_the_wrapped_fetch_reach(monkeypatch, robotics_envs):
     from stable_baselines3 import SAC
     from stable_baselines3.her import HerReplayBuffer
 
@@ -444,3 +450,58 @@ def test_sac_with_her_replay_buffer_trains_on_the_wrapped_fetch_reach(monkeypatc
     )
     model.learn(300)
     assert env.progress_field.num_updates > 0 and calls and all(n > 0 for n in calls)
+
+
+def _sac_on_fetch_reach(env, n_sampled_goal: int, learning_starts: int):
+    from stable_baselines3 import SAC
+
+    from pfrl_gym.wrappers import ProgressReplayBuffer
+
+    return SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=ProgressReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=n_sampled_goal),
+        learning_starts=learning_starts,
+        batch_size=32,
+        seed=0,
+        device="cpu",
+    )
+
+
+def test_progress_replay_buffer_scores_stored_transitions_with_the_current_field(robotics_envs):
+    field = ProgressField(feature_dim=3, **SMALL_FIELD, losses=("td", "step", "sub"))
+    env = ProgressRewardWrapper(gym.make("FetchReach-v4"), field, gamma=0.99, learn=False)
+    model = _sac_on_fetch_reach(env, n_sampled_goal=0, learning_starts=10_000)  # collects, never trains
+    model.learn(100)
+    buffer, rows, first_env = model.replay_buffer, np.arange(0, 100, 7), np.zeros(15, dtype=np.int64)
+    stored = buffer.rewards[rows, 0].copy()
+    # nothing changed since the steps were taken: the re-scored reward is the one each step gave
+    np.testing.assert_allclose(buffer._get_real_samples(rows, first_env).rewards.numpy().ravel(), stored, atol=1e-4)
+    # the field learns: the stored rewards are stale, the sampled ones are the wrapper's reward now
+    field.add_trajectory(buffer.next_observations["achieved_goal"][:50, 0], success=True)
+    for _ in range(20):
+        field.update(batch_size=32)
+    fresh = buffer._get_real_samples(rows, first_env).rewards.numpy().ravel()
+    now = env.compute_reward(
+        buffer.next_observations["achieved_goal"][rows, 0],
+        buffer.observations["desired_goal"][rows, 0],
+        list(buffer.infos[rows, 0]),
+    )
+    np.testing.assert_allclose(fresh, now, atol=1e-5)
+    assert np.abs(fresh - stored).max() > 1e-3
+
+
+def test_progress_replay_buffer_without_relabelling_trains_sac_and_keeps_the_infos(robotics_envs):
+    env = ProgressRewardWrapper(
+        gym.make("FetchReach-v4"), field_kwargs=SMALL_FIELD, gamma=0.99, gradient_steps=5, batch_size=32
+    )
+    model = _sac_on_fetch_reach(env, n_sampled_goal=0, learning_starts=100)
+    model.learn(200)  # every sampled batch is real transitions only (the relabelled share is empty)
+    assert model.replay_buffer.her_ratio == 0 and env.progress_field.num_updates > 0
+    from pfrl_gym.wrappers import ProgressReplayBuffer
+
+    with pytest.raises(ValueError, match="copy_info_dict"):
+        ProgressReplayBuffer(
+            100, env.observation_space, env.action_space, env=DummyVecEnv([lambda: env]), copy_info_dict=False
+        )

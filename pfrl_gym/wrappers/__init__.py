@@ -7,6 +7,7 @@ from pfrl_gym.wrappers.instruction import (
     flatten_observations,
     tokenize_instruction,
 )
+from pfrl_gym.wrappers.progress_replay import ProgressReplayBuffer
 from pfrl_gym.wrappers.progress_reward import ProgressRewardWrapper, ProgressShaper
 from pfrl_gym.wrappers.progress_vec import ProgressRewardVecWrapper
 from pfrl_gym.wrappers.success import SUCCESS_KEYS, read_success
@@ -15,6 +16,7 @@ __all__ = [
     "SUCCESS_KEYS",
     "ActionChunkWrapper",
     "InstructionWrapper",
+    "ProgressReplayBuffer",
     "ProgressRewardVecWrapper",
     "ProgressRewardWrapper",
     "ProgressShaper",

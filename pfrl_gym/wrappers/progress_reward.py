@@ -401,6 +401,8 @@ class ProgressShaper:
                 "without 'progress_achieved_goal' (the achieved goal before the step, which every wrapped step "
                 "adds); with SB3's HerReplayBuffer pass replay_buffer_kwargs=dict(copy_info_dict=True) to keep them"
             )
+        if not len(achieved):  # an empty batch (a HER buffer that relabels none of its samples)
+            return np.zeros(0, np.float32)
         one = np.ndim(achieved_goal) == 1
         env_rewards = env_compute_reward(achieved_goal, desired_goal, infos[0] if one else infos)
         previous = np.stack([np.asarray(info["progress_achieved_goal"], np.float32) for info in infos])
