@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from scipy.stats import spearmanr
 
-from pfrl_gym.progress.field import ProgressField, _Goals
+from pfrl_gym.progress.field import ProgressField
 from pfrl_gym.progress.losses import expectile_td_loss
 
 torch.set_num_threads(1)
@@ -40,7 +40,7 @@ def collect(n_eps=60, length=300, seed=0):
         a = rng.uniform(-1, 1, 2)
         for _ in range(length):
             a = np.clip(0.8 * a + 0.6 * rng.normal(size=2), -1, 1)
-            obs, r, term, trunc, _ = env.step(a)
+            obs, _, _, trunc, _ = env.step(a)
             ags.append(obs["achieved_goal"].copy())
             if trunc:
                 break
@@ -86,49 +86,39 @@ def score(field, free, xy, dist):
 
 
 class RandomGoalField(ProgressField):
-    """Adds expectile TD toward goals drawn uniformly over all stored rows."""
+    """Adds ``rand_weight`` x expectile TD (``rand_expectile``) toward goals drawn uniformly over all stored rows."""
 
-    def update(self, batch_size=256, encoder=None, batch=None):
-        metrics = {}
-        batch = self.sample(batch_size)
-        goal_rows, first, goal_of_sample = np.unique(batch.g, return_index=True, return_inverse=True)
-        n = batch_size
-        starts, transitions, cumulative, *_ = self.buffer._index()
+    rand_weight = 1.0
+    rand_expectile = 0.7
+
+    def _random_rows(self, n: int) -> np.ndarray:
+        """``n`` buffer rows uniformly over every stored step, terminals included, of any trajectory."""
+        starts, transitions, *_ = self.buffer._index()
         lengths = transitions + 1
-        cum_rows = np.cumsum(lengths)
-        draw = self.rng.integers(0, cum_rows[-1], size=n)
-        which = np.searchsorted(cum_rows, draw, side="right")
-        rand_g = starts[which] + draw - (cum_rows[which] - lengths[which])
-        rows = np.concatenate([batch.t, batch.t_next, batch.u, goal_rows, rand_g])
-        h = self._features(self.buffer.observations[rows], None)
-        h_t, h_next, h_u, h_goals, h_r = h.split([n, n, n, len(goal_rows), n])
-        goals = _Goals(
-            of_sample=torch.as_tensor(goal_of_sample),
-            success=torch.as_tensor(batch.success[first]),
-            task=torch.as_tensor(batch.task[first]),
-        )
-        loss, metrics, target_goals = self._loss(batch, h_t, h_next, h_u, h_goals, goals)
-        v = self.head.score(self.head.embed(h_t), self.head.embed(h_r))
+        cumulative = np.cumsum(lengths)
+        draw = self.rng.integers(0, cumulative[-1], size=n)
+        which = np.searchsorted(cumulative, draw, side="right")
+        return starts[which] + draw - (cumulative[which] - lengths[which])
+
+    def _loss(self, batch, h_t, h_next, h_u, h_goals, goals):
+        loss, metrics, target_goals = super()._loss(batch, h_t, h_next, h_u, h_goals, goals)
+        rand_g = self._random_rows(len(h_t))
+        h_r = self._features(self.buffer.observations[rand_g], None)
+        value = self.head.score(self.head.embed(h_t), self.head.embed(h_r))
         with torch.no_grad():
-            tn = self.target_head.score(self.target_head.embed(h_next), self.target_head.embed(h_r))
+            target_next = self.target_head.score(self.target_head.embed(h_next), self.target_head.embed(h_r))
         reached = torch.as_tensor(batch.t_next == rand_g)
-        loss = loss + self.rand_weight * expectile_td_loss(v, tn, reached, self.rand_expectile)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
-        self._soft_update_target()
-        self.num_updates += 1
-        return metrics
+        loss = loss + self.rand_weight * expectile_td_loss(value, target_next, reached, self.rand_expectile)
+        return loss, metrics, target_goals
 
 
 def make(kind):
     kw = dict(feature_dim=2, hidden_dim=256, losses=("td", "step", "sub"), success_targets="upper", observation_dim=2)
     if kind == "default":
         return ProgressField(**kw)
-    f = RandomGoalField(**kw)
-    f.rand_weight = 1.0
-    f.rand_expectile = {"rand": 0.7, "rand09": 0.9}[kind]
-    return f
+    field = RandomGoalField(**kw)
+    field.rand_expectile = {"rand": 0.7, "rand09": 0.9}[kind]
+    return field
 
 
 if __name__ == "__main__":
