@@ -18,7 +18,10 @@ arms with the field's eq. pf_step exact for the hindsight successes (``success_t
 the paper's calibration and the wrapper's default before it became ``"upper"``);
 ``sac_progress_replay`` and ``sac_her_progress_replay``, the progress arms with
 :class:`~pfrl_gym.wrappers.ProgressReplayBuffer` (every sampled transition re-scored by the current
-field, real ones included; ``n_sampled_goal`` 0 and 4).
+field, real ones included; ``n_sampled_goal`` 0 and 4); ``sac_progress_tau005`` and
+``sac_her_progress_tau005``, the progress arms with the target head's soft-update rate the wrapper's
+goal-env fields had before session 36 (0.005, the paper's; now 0.05). The ``_terminal`` and ``_replay``
+runs in ``benchmarks/goal-envs`` predate that change (their ``result.json`` holds the field config).
 
 Each run evaluates the deterministic policy on ``--eval-episodes`` fresh episodes (reset seeds
 10_000 + i, the same for every arm) at ``--curve-points`` points; success is the env's
@@ -48,7 +51,14 @@ ENV_STEPS = {  # default budgets per env
     "FetchPush-v4": 200_000,
 }
 ARMS = ("sac", "sac_progress", "sac_her", "sac_her_progress")
-VARIANT_ARMS = ("sac_progress_terminal", "sac_her_progress_terminal", "sac_progress_replay", "sac_her_progress_replay")
+VARIANT_ARMS = (
+    "sac_progress_terminal",
+    "sac_her_progress_terminal",
+    "sac_progress_replay",
+    "sac_her_progress_replay",
+    "sac_progress_tau005",
+    "sac_her_progress_tau005",
+)
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
 
@@ -104,6 +114,8 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     progress = "progress" in arm
     if progress:
         field_kwargs = {"success_targets": "terminal"} if arm.endswith("_terminal") else {}
+        if arm.endswith("_tau005"):  # the target rate the wrapper's goal-env fields used before session 36
+            field_kwargs = {"target_tau": 0.005}
         env = ProgressRewardWrapper(env, mode="add", gamma=0.99, field_kwargs=field_kwargs)
     kwargs = {}
     if arm.endswith("_replay"):

@@ -149,6 +149,13 @@ class ProgressShaper:
             # every stored episode is a hindsight success of where it ended; an exploring learner's
             # episode wanders, so its step count to that place only bounds the distance from above
             self.field_kwargs.setdefault("success_targets", "upper")
+            # the step counts above only bound distances from above, so the distance scale grows by TD
+            # alone, about one target-head lag per step of distance: at the paper's soft-update rate
+            # (0.005) a few thousand online updates leave V a bump around the goal, flat beyond it
+            # (benchmarks/goal-envs/probes/maze_scale_probe.log: UMaze scale 36 of ~106 steps after
+            # 6000 updates; at 0.05 it reaches the scale, and orders the maze better than Euclidean
+            # distance, after 3000)
+            self.field_kwargs.setdefault("target_tau", 0.05)
         self.episodes: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
         self.goals: list[np.ndarray | None] = [None] * n_envs
         self.values = np.zeros(n_envs, dtype=np.float32)

@@ -1,0 +1,74 @@
+"""Probe (issue #20): how fast does the wrapper's field reach the maze's distance scale, and what speeds it up?
+
+Same data and metric as ``maze_field_probe.py`` (60 smoothed random-action episodes of UMaze, stored as
+hindsight successes; 63 sub-cells, Spearman of -V against the breadth-first distance, averaged over every
+sub-cell as goal), plus two references: the Spearman that plain Euclidean distance gets, and the scale of
+the geodesic distance in env steps. ``scale`` is the mean over goals of the largest -V in env steps (a
+field with ``chunk_size`` H counts chunks: its values are multiplied by H).
+
+Fields (all the wrapper's goal-env field: td + step + sub, ``success_targets`` "upper", hidden 256):
+``default`` (target rate 0.005, H 1); ``tau02`` / ``tau05`` (target rate 0.02 / 0.05); ``chunk4`` / ``chunk8``
+(TD across 4 / 8 steps: ``t+ = t + H``, counts in chunks).
+
+Run: ``python benchmarks/goal-envs/probes/maze_scale_probe.py [variants] > benchmarks/goal-envs/probes/maze_scale_probe.log``
+"""
+
+import sys
+import time
+
+import numpy as np
+import torch
+from maze_field_probe import cells, collect
+from scipy.stats import spearmanr
+
+from pfrl_gym.progress.field import ProgressField
+
+torch.set_num_threads(1)
+STEPS_PER_SUBCELL = 7  # the point reaches about 20 steps per metre at full speed; a sub-cell is 1/3 m
+
+VARIANTS = {
+    "default": {},
+    "tau02": {"target_tau": 0.02},
+    "tau05": {"target_tau": 0.05},
+    "chunk4": {"chunk_size": 4},
+    "chunk8": {"chunk_size": 8},
+}
+
+
+def score(field, free, xy, dist, unit):
+    rhos, scale = [], []
+    pts = np.array([xy[rc] for rc in free], np.float32)
+    for g in free:
+        v = unit * field.value(pts, np.array(xy[g], np.float32), target=True)
+        d = np.array([dist[g][rc] for rc in free])
+        rhos.append(spearmanr(-v, d).correlation)
+        scale.append(-v.min())
+    return float(np.nanmean(rhos)), float(np.mean(scale))
+
+
+if __name__ == "__main__":
+    env, trajs = collect()
+    free, xy, dist = cells(env)
+    pts = np.array([xy[rc] for rc in free])
+    euclid = np.nanmean(
+        [
+            spearmanr(np.linalg.norm(pts - xy[g], axis=1), [dist[g][rc] for rc in free]).correlation
+            for g in free
+        ]
+    )
+    geodesic_scale = np.mean([max(dist[g].values()) for g in free]) * STEPS_PER_SUBCELL
+    print(f"euclidean distance: spearman {euclid:.3f}; geodesic scale about {geodesic_scale:.0f} env steps", flush=True)
+    for kind in sys.argv[1:] or list(VARIANTS):
+        kwargs = dict(feature_dim=2, hidden_dim=256, losses=("td", "step", "sub"), success_targets="upper")
+        kwargs.update(VARIANTS[kind])
+        field = ProgressField(observation_dim=2, **kwargs)
+        for trajectory in trajs:
+            field.add_trajectory(trajectory, True)
+        unit = kwargs.get("chunk_size", 1)
+        start, done = time.time(), 0
+        for checkpoint in (1000, 3000, 6000):
+            while done < checkpoint:
+                field.update()
+                done += 1
+            rho, scale = score(field, free, xy, dist, unit)
+            print(f"{kind} {checkpoint} updates: spearman {rho:.3f}, scale {scale:.0f} steps, {time.time() - start:.0f}s", flush=True)
