@@ -37,6 +37,8 @@ import argparse
 import json
 import multiprocessing
 import os
+import signal
+import sys
 import time
 from pathlib import Path
 
@@ -302,6 +304,8 @@ def main() -> None:
             for arm in args.arms
             if (env_id, arm, seed) not in done
         ]
+        # a SIGTERM (kill, pkill) leaves through the pool's context manager, which terminates its workers
+        signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
             for _ in pool.imap_unordered(_run, jobs):
                 pass
