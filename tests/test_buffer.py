@@ -38,6 +38,19 @@ def test_sampling_is_uniform_over_transitions():
     assert share_of_long == pytest.approx(30 / 40, abs=0.01)
 
 
+def test_rows_are_drawn_uniformly_over_stored_steps_terminals_included():
+    buffer = TrajectoryBuffer(feature_dim=3, capacity=1000)
+    buffer.add(_trajectory(9, 0.0))  # 10 rows
+    buffer.add(_trajectory(29, 1.0))  # 30 rows
+    rows = buffer.sample_rows(40_000, np.random.default_rng(2))
+    assert rows.min() >= 0 and rows.max() < 40
+    assert np.mean(buffer.observations[rows, 1] == 1.0) == pytest.approx(30 / 40, abs=0.01)
+    steps = buffer.observations[rows, 0]
+    assert set(np.unique(steps[buffer.observations[rows, 1] == 0.0])) == set(range(10))  # terminal (step 9) too
+    with pytest.raises(ValueError, match="empty buffer"):
+        TrajectoryBuffer(feature_dim=3, capacity=10).sample_rows(1, np.random.default_rng(0))
+
+
 def test_fifo_eviction_by_trajectory():
     buffer = TrajectoryBuffer(feature_dim=3, capacity=25)
     for i in range(5):

@@ -172,6 +172,33 @@ def test_loss_switches(point_reach_demos):
     assert {"step_loss", "con_loss"} <= set(field.update(batch_size=32)) and "td_loss" not in field.losses
 
 
+def test_stitch_adds_expectile_td_toward_goals_from_any_trajectory(point_reach_demos):
+    from pfrl_gym.progress.losses import expectile_td_loss
+
+    assert "stitch" not in ProgressField(feature_dim=4, **SMALL).losses  # not one of the paper's terms
+    plain = ProgressField(feature_dim=4, losses=("td", "step", "sub"), **SMALL)
+    stitched = ProgressField(feature_dim=4, losses=("td", "step", "sub", "stitch"), lambda_stitch=0.5, **SMALL)
+    for field in (plain, stitched):
+        for demo in point_reach_demos[:3]:
+            field.add(demo)
+    batch = plain.sample(64)
+    stitched.rng = np.random.default_rng(7)
+    goal_rows = stitched.buffer.sample_rows(64, np.random.default_rng(7))
+    # by hand, before the step: eq. pf_td from each t toward its drawn row, bootstrap 0 where t+ lands on it
+    rows = lambda index: torch.as_tensor(stitched.buffer.observations[index])  # noqa: E731
+    with torch.no_grad():
+        value = stitched.head.score(stitched.head.embed(rows(batch.t)), stitched.head.embed(rows(goal_rows)))
+        target = stitched.target_head.score(
+            stitched.target_head.embed(rows(batch.t_next)), stitched.target_head.embed(rows(goal_rows))
+        )
+        expected = 0.5 * expectile_td_loss(value, target, torch.as_tensor(batch.t_next == goal_rows), 0.7)
+    with_stitch, without = stitched.update(batch=batch), plain.update(batch=batch)  # same init, same batch
+    assert with_stitch["stitch_td_loss"] == pytest.approx(float(expected), rel=1e-5)
+    assert with_stitch["stitch_td_loss"] > 0.0 and "stitch_td_loss" not in without
+    assert with_stitch["td_loss"] == without["td_loss"]
+    assert with_stitch["total_loss"] == pytest.approx(without["total_loss"] + with_stitch["stitch_td_loss"], rel=1e-5)
+
+
 def test_failure_targets_leave_failures_out_of_the_own_terminal_terms(point_reach_demos, tmp_path):
     failure = Trajectory(point_reach_demos[0].observations, False, point_reach_demos[0].task)
     fields = {}

@@ -230,6 +230,16 @@ class TrajectoryBuffer:
             task=task[which],
         )
 
+    def sample_rows(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` storage rows drawn uniformly over every stored step of every trajectory, terminals included."""
+        if not self._slots:
+            raise ValueError("cannot sample from an empty buffer: add trajectories first (add_trajectory)")
+        starts, transitions, *_ = self._index()
+        rows_per_trajectory = np.cumsum(transitions + 1)
+        draw = rng.integers(0, rows_per_trajectory[-1], size=n)
+        which = np.searchsorted(rows_per_trajectory, draw, side="right")
+        return starts[which] + draw - (rows_per_trajectory[which] - transitions[which] - 1)
+
     def _draw_trajectories(
         self, batch_size: int, rng: np.random.Generator, per: SampleUnit, successes_only: bool
     ) -> np.ndarray:

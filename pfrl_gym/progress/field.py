@@ -42,6 +42,7 @@ __all__ = [
     "ProgressField",
     "ProgressFieldConfig",
     "LOSS_TERMS",
+    "PAPER_TERMS",
     "ABLATIONS",
     "FAILURE_TARGETS",
     "Encoder",
@@ -51,8 +52,12 @@ __all__ = [
 Encoder = Callable[[torch.Tensor], torch.Tensor]
 
 #: switchable terms of eq. pf_loss: "td" and "step" act on the goal branch and, with
-#: "sub", on the subgoal branch too; "con" is the goal InfoNCE.
-LOSS_TERMS = ("td", "step", "con", "sub")
+#: "sub", on the subgoal branch too; "con" is the goal InfoNCE. "stitch" (not the paper's,
+#: off unless named) adds expectile TD toward goals drawn from any stored trajectory, as
+#: HILP does, so distances between states that no single episode joins are learned too.
+LOSS_TERMS = ("td", "step", "con", "sub", "stitch")
+#: the terms of eq. pf_loss, enabled when ``losses`` is not given
+PAPER_TERMS = ("td", "step", "con", "sub")
 #: the paper's ablations (Table "Progress Field training objectives") by name
 ABLATIONS: dict[str, tuple[str, ...]] = {
     "full": ("td", "step", "con", "sub"),
@@ -99,11 +104,12 @@ class ProgressFieldConfig:
     expectile: float = 0.7
     contrastive_temperature: float = 0.05
     lambda_sub: float = 1.0
+    lambda_stitch: float = 1.0
     target_tau: float = 0.005
     lr: float = 3e-4
     weight_decay: float = 1e-2
     prototype_momentum: float = 0.95
-    losses: tuple[str, ...] = LOSS_TERMS
+    losses: tuple[str, ...] = PAPER_TERMS
     head: str = "field"
     capacity: int = 1_000_000
     observation_dim: int | None = None
@@ -125,12 +131,13 @@ class ProgressField:
     :param expectile: ``tau`` of the expectile TD loss (0.7).
     :param contrastive_temperature: ``alpha`` of goal InfoNCE (0.05).
     :param lambda_sub: weight of the subgoal branch (1.0).
+    :param lambda_stitch: weight of the ``"stitch"`` term (1.0; used only when ``losses`` names it).
     :param target_tau: soft-update rate of the target head (0.005).
     :param lr: AdamW learning rate.
     :param weight_decay: AdamW weight decay.
     :param prototype_momentum: EMA momentum of the goal prototypes.
     :param losses: enabled terms, a subset of :data:`LOSS_TERMS` or a key of :data:`ABLATIONS`;
-        ``None`` enables every term the head supports.
+        ``None`` enables every term of :data:`PAPER_TERMS` the head supports.
     :param head: ``"field"`` (the Progress Field), ``"scalar"`` (direct scalar prediction) or
         ``"readout"`` (MLP readout on the projection).
     :param capacity: buffer size in stored steps.
@@ -155,6 +162,7 @@ class ProgressField:
         expectile: float = 0.7,
         contrastive_temperature: float = 0.05,
         lambda_sub: float = 1.0,
+        lambda_stitch: float = 1.0,
         target_tau: float = 0.005,
         lr: float = 3e-4,
         weight_decay: float = 1e-2,
@@ -190,6 +198,7 @@ class ProgressField:
             expectile=expectile,
             contrastive_temperature=contrastive_temperature,
             lambda_sub=lambda_sub,
+            lambda_stitch=lambda_stitch,
             target_tau=target_tau,
             lr=lr,
             weight_decay=weight_decay,
@@ -352,9 +361,11 @@ class ProgressField:
         batch_size = len(batch.t)
         # many samples share a terminal: embed each distinct goal once
         goal_rows, first, goal_of_sample = np.unique(batch.g, return_index=True, return_inverse=True)
-        rows = np.concatenate([batch.t, batch.t_next, batch.u, goal_rows])
-        h_t, h_next, h_u, h_goals = self._features(self.buffer.observations[rows], encoder).split(
-            [batch_size, batch_size, batch_size, len(goal_rows)]
+        # "stitch": one goal per sample from anywhere in the buffer (no draw, so no RNG use, without it)
+        stitch_rows = self.buffer.sample_rows(batch_size, self.rng) if "stitch" in self.config.losses else batch.t[:0]
+        rows = np.concatenate([batch.t, batch.t_next, batch.u, goal_rows, stitch_rows])
+        h_t, h_next, h_u, h_goals, h_stitch = self._features(self.buffer.observations[rows], encoder).split(
+            [batch_size, batch_size, batch_size, len(goal_rows), len(stitch_rows)]
         )
         goals = _Goals(
             of_sample=torch.as_tensor(goal_of_sample, device=self.device),
@@ -362,6 +373,11 @@ class ProgressField:
             task=torch.as_tensor(batch.task[first], device=self.device),
         )
         loss, metrics, target_goals = self._loss(batch, h_t, h_next, h_u, h_goals, goals)
+        if len(stitch_rows):
+            stitch_loss = self._stitch_loss(batch, h_t, h_next, h_stitch, stitch_rows)
+            metrics["stitch_td_loss"] = float(stitch_loss.detach())
+            metrics["total_loss"] += metrics["stitch_td_loss"]
+            loss = loss + stitch_loss
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -431,6 +447,25 @@ class ProgressField:
                 step_error=float((value_g + d_g).abs().mean()),
             )
         return total, metrics, zbar_goals
+
+    def _stitch_loss(
+        self, batch: TupleBatch, h_t: torch.Tensor, h_next: torch.Tensor, h_goals: torch.Tensor, goal_rows: np.ndarray
+    ) -> torch.Tensor:
+        """``lambda_stitch`` x eq. pf_td toward goals ``o_r`` drawn from any stored trajectory.
+
+        The bootstrap is exactly 0 where the chunk lands on ``o_r`` (``t+ == r``); elsewhere
+        the -1 per chunk pushes apart states that no stored path joins, and the expectile's
+        optimism carries the shortest joins through the target head, so distances stitch
+        across episodes (HILP's goal sampling, on the Progress Field's undiscounted TD).
+        """
+        n = len(h_t)
+        z_t, z_r = self.head.embed(torch.cat([h_t, h_goals])).split([n, n])
+        with torch.no_grad():
+            zbar_next, zbar_r = self.target_head.embed(torch.cat([h_next, h_goals])).split([n, n])
+            target_next = self.target_head.score(zbar_next, zbar_r)
+        reached = torch.as_tensor(batch.t_next == goal_rows, device=self.device)
+        value = self.head.score(z_t, z_r)
+        return self.config.lambda_stitch * expectile_td_loss(value, target_next, reached, self.config.expectile)
 
     @torch.no_grad()
     def _soft_update_target(self) -> None:
@@ -731,7 +766,7 @@ def _check_failure_targets(failure_targets: str) -> None:
 
 def _resolve_losses(losses: Sequence[str] | str | None, supports_contrastive: bool) -> tuple[str, ...]:
     if losses is None:
-        return tuple(t for t in LOSS_TERMS if supports_contrastive or t != "con")
+        return tuple(t for t in PAPER_TERMS if supports_contrastive or t != "con")
     if isinstance(losses, str):
         if losses not in ABLATIONS:
             raise ValueError(f"unknown loss preset {losses!r}; choose one of {sorted(ABLATIONS)} or a tuple of terms")

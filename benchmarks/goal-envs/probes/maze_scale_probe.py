@@ -8,9 +8,15 @@ field with ``chunk_size`` H counts chunks: its values are multiplied by H).
 
 Fields (all the wrapper's goal-env field: td + step + sub, ``success_targets`` "upper", hidden 256):
 ``default`` (target rate 0.005, H 1); ``tau02`` / ``tau05`` (target rate 0.02 / 0.05); ``chunk4`` / ``chunk8``
-(TD across 4 / 8 steps: ``t+ = t + H``, counts in chunks).
+(TD across 4 / 8 steps: ``t+ = t + H``, counts in chunks); ``tau05rand``: ``tau05`` plus
+the field's ``"stitch"`` term (expectile TD toward goals drawn from any stored episode; run 2 of the log
+used ``maze_field_probe.RandomGoalField``, the same term and draws, before the library had it).
 
-Run: ``python benchmarks/goal-envs/probes/maze_scale_probe.py [variants] > benchmarks/goal-envs/probes/maze_scale_probe.log``
+Data (first argument, default ``long``): ``long`` is ``maze_field_probe``'s 60 episodes of 300 steps;
+``short`` is 360 episodes of 50 steps from the env's random starts, the same 18k steps in pieces
+shorter than the maze (so distances beyond 50 steps can only come from stitching across episodes).
+
+Run (from this folder): ``python maze_scale_probe.py [long|short] [variants] > maze_scale_probe.log``
 """
 
 import sys
@@ -32,7 +38,9 @@ VARIANTS = {
     "tau05": {"target_tau": 0.05},
     "chunk4": {"chunk_size": 4},
     "chunk8": {"chunk_size": 8},
+    "tau05rand": {"target_tau": 0.05, "losses": ("td", "step", "sub", "stitch")},
 }
+EPISODES = {"long": (60, 300), "short": (360, 50)}  # (episodes, steps): the same 18k steps
 
 
 def score(field, free, xy, dist, unit):
@@ -47,18 +55,18 @@ def score(field, free, xy, dist, unit):
 
 
 if __name__ == "__main__":
-    env, trajs = collect()
+    data = sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] in EPISODES else "long"
+    variants = [v for v in sys.argv[1:] if v not in EPISODES] or list(VARIANTS)
+    env, trajs = collect(*EPISODES[data])
+    print(f"data {data}: {len(trajs)} episodes, {sum(len(t) - 1 for t in trajs)} steps", flush=True)
     free, xy, dist = cells(env)
     pts = np.array([xy[rc] for rc in free])
     euclid = np.nanmean(
-        [
-            spearmanr(np.linalg.norm(pts - xy[g], axis=1), [dist[g][rc] for rc in free]).correlation
-            for g in free
-        ]
+        [spearmanr(np.linalg.norm(pts - xy[g], axis=1), [dist[g][rc] for rc in free]).correlation for g in free]
     )
     geodesic_scale = np.mean([max(dist[g].values()) for g in free]) * STEPS_PER_SUBCELL
-    print(f"euclidean distance: spearman {euclid:.3f}; geodesic scale about {geodesic_scale:.0f} env steps", flush=True)
-    for kind in sys.argv[1:] or list(VARIANTS):
+    print(f"euclidean distance: spearman {euclid:.3f}; geodesic scale about {geodesic_scale:.0f} env steps")
+    for kind in variants:
         kwargs = dict(feature_dim=2, hidden_dim=256, losses=("td", "step", "sub"), success_targets="upper")
         kwargs.update(VARIANTS[kind])
         field = ProgressField(observation_dim=2, **kwargs)
@@ -71,4 +79,5 @@ if __name__ == "__main__":
                 field.update()
                 done += 1
             rho, scale = score(field, free, xy, dist, unit)
-            print(f"{kind} {checkpoint} updates: spearman {rho:.3f}, scale {scale:.0f} steps, {time.time() - start:.0f}s", flush=True)
+            seconds = time.time() - start
+            print(f"{kind} {checkpoint} updates: spearman {rho:.3f}, scale {scale:.0f} steps, {seconds:.0f}s")
