@@ -20,10 +20,11 @@ the paper's calibration and the wrapper's default before it became ``"upper"``);
 :class:`~pfrl_gym.wrappers.ProgressReplayBuffer` (every sampled transition re-scored by the current
 field, real ones included; ``n_sampled_goal`` 0 and 4); ``sac_progress_tau005`` and
 ``sac_her_progress_tau005``, the progress arms with the target head's soft-update rate the wrapper's
-goal-env fields had before session 36 (0.005, the paper's; now 0.05). The ``_terminal`` and ``_replay``
-runs in ``benchmarks/goal-envs`` predate that change (their ``result.json`` holds the field config);
-``sac_progress_stitch`` and ``sac_her_progress_stitch``, the progress arms with the field's ``"stitch"``
-term (expectile TD toward goals drawn from any stored episode, HILP's goal sampling).
+goal-env fields had before session 36 (0.005, the paper's; now 0.05) and without the ``"stitch"`` term;
+``sac_progress_nostitch`` and ``sac_her_progress_nostitch``, the progress arms without the field's
+``"stitch"`` term (expectile TD toward goals drawn from any stored episode, HILP's goal sampling), a
+wrapper default since session 36. The ``_terminal`` and ``_replay`` runs in ``benchmarks/goal-envs``
+predate both changes (target rate 0.005, no stitch; their ``result.json`` holds the field config).
 
 Each run evaluates the deterministic policy on ``--eval-episodes`` fresh episodes (reset seeds
 10_000 + i, the same for every arm) at ``--curve-points`` points; success is the env's
@@ -62,8 +63,8 @@ VARIANT_ARMS = (
     "sac_her_progress_replay",
     "sac_progress_tau005",
     "sac_her_progress_tau005",
-    "sac_progress_stitch",
-    "sac_her_progress_stitch",
+    "sac_progress_nostitch",
+    "sac_her_progress_nostitch",
 )
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
@@ -120,10 +121,10 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     progress = "progress" in arm
     if progress:
         field_kwargs = {"success_targets": "terminal"} if arm.endswith("_terminal") else {}
-        if arm.endswith("_tau005"):  # the target rate the wrapper's goal-env fields used before session 36
-            field_kwargs = {"target_tau": 0.005}
-        if arm.endswith("_stitch"):  # TD toward goals from any stored episode, not only the episode's own
-            field_kwargs = {"losses": ("td", "step", "sub", "stitch")}
+        if arm.endswith("_tau005"):  # the wrapper's goal-env field before session 36
+            field_kwargs = {"target_tau": 0.005, "losses": ("td", "step", "sub")}
+        if arm.endswith("_nostitch"):  # TD toward each episode's own terminal and subgoals only
+            field_kwargs = {"losses": ("td", "step", "sub")}
         env = ProgressRewardWrapper(env, mode="add", gamma=0.99, field_kwargs=field_kwargs)
     kwargs = {}
     if arm.endswith("_replay"):

@@ -140,7 +140,7 @@ def test_hindsight_relabelling_of_failed_goal_env_episodes():
     assert failures > 0 and len(stored) == 3
     assert all(success for _, success, _ in stored)  # failures relabelled as reaching where they ended
     assert stored[0][0].shape[1] == 3  # achieved_goal features
-    assert "con" not in env.progress_field.losses
+    assert "con" not in env.progress_field.losses and "stitch" in env.progress_field.losses
     assert env.progress_field.config.success_targets == "upper"  # hindsight counts only bound the distance
 
 

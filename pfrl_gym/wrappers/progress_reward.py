@@ -99,7 +99,9 @@ class ProgressShaper:
     :param batch_size: field batch size.
     :param learning_starts: finished episodes before the first update round.
     :param field_kwargs: keyword arguments of a field created here (``hidden_dim`` defaults to 256
-        here, not the paper's 512: the head runs at every env step).
+        here, not the paper's 512: the head runs at every env step; goal envs default to
+        ``losses=("td", "step", "sub", "stitch")``, ``success_targets="upper"`` and
+        ``target_tau=0.05``, each explained where it is set).
     """
 
     def __init__(
@@ -145,7 +147,10 @@ class ProgressShaper:
         # 512 per step, which is most of the wrapper's overhead (benchmarks/wrapper_overhead.md)
         self.field_kwargs.setdefault("hidden_dim", 256)
         if self.goal_env:
-            self.field_kwargs.setdefault("losses", ("td", "step", "sub"))
+            # "stitch": TD toward goals from any stored episode, so states that no one episode joins
+            # (an early learner's episodes cover the maze piecewise) get a distance instead of folding
+            # onto each other (benchmarks/goal-envs/notes.md, session 36)
+            self.field_kwargs.setdefault("losses", ("td", "step", "sub", "stitch"))
             # every stored episode is a hindsight success of where it ended; an exploring learner's
             # episode wanders, so its step count to that place only bounds the distance from above
             self.field_kwargs.setdefault("success_targets", "upper")
