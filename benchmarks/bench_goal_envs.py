@@ -66,6 +66,12 @@ VARIANT_ARMS = (
     "sac_progress_nostitch",
     "sac_her_progress_nostitch",
 )
+#: field settings of the variant arms, by name suffix (the other arms use the wrapper's defaults)
+VARIANT_FIELDS: dict[str, dict] = {
+    "_terminal": {"success_targets": "terminal"},
+    "_tau005": {"target_tau": 0.005, "losses": ("td", "step", "sub")},  # the wrapper's field before session 36
+    "_nostitch": {"losses": ("td", "step", "sub")},  # TD toward each episode's own terminal and subgoals only
+}
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
 
@@ -120,11 +126,7 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     env = make_env(env_id)
     progress = "progress" in arm
     if progress:
-        field_kwargs = {"success_targets": "terminal"} if arm.endswith("_terminal") else {}
-        if arm.endswith("_tau005"):  # the wrapper's goal-env field before session 36
-            field_kwargs = {"target_tau": 0.005, "losses": ("td", "step", "sub")}
-        if arm.endswith("_nostitch"):  # TD toward each episode's own terminal and subgoals only
-            field_kwargs = {"losses": ("td", "step", "sub")}
+        field_kwargs = next((kw for suffix, kw in VARIANT_FIELDS.items() if arm.endswith(suffix)), {})
         env = ProgressRewardWrapper(env, mode="add", gamma=0.99, field_kwargs=field_kwargs)
     kwargs = {}
     if arm.endswith("_replay"):

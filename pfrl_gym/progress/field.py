@@ -361,8 +361,9 @@ class ProgressField:
         batch_size = len(batch.t)
         # many samples share a terminal: embed each distinct goal once
         goal_rows, first, goal_of_sample = np.unique(batch.g, return_index=True, return_inverse=True)
-        # "stitch": one goal per sample from anywhere in the buffer (no draw, so no RNG use, without it)
-        stitch_rows = self.buffer.sample_rows(batch_size, self.rng) if "stitch" in self.config.losses else batch.t[:0]
+        # "stitch": one goal per sample from anywhere in the buffer (drawn, so the RNG moves, only with it)
+        stitch = "stitch" in self.config.losses
+        stitch_rows = self.buffer.sample_rows(batch_size, self.rng) if stitch else np.zeros(0, dtype=np.int64)
         rows = np.concatenate([batch.t, batch.t_next, batch.u, goal_rows, stitch_rows])
         h_t, h_next, h_u, h_goals, h_stitch = self._features(self.buffer.observations[rows], encoder).split(
             [batch_size, batch_size, batch_size, len(goal_rows), len(stitch_rows)]
@@ -372,12 +373,7 @@ class ProgressField:
             success=torch.as_tensor(batch.success[first], device=self.device),
             task=torch.as_tensor(batch.task[first], device=self.device),
         )
-        loss, metrics, target_goals = self._loss(batch, h_t, h_next, h_u, h_goals, goals)
-        if len(stitch_rows):
-            stitch_loss = self._stitch_loss(batch, h_t, h_next, h_stitch, stitch_rows)
-            metrics["stitch_td_loss"] = float(stitch_loss.detach())
-            metrics["total_loss"] += metrics["stitch_td_loss"]
-            loss = loss + stitch_loss
+        loss, metrics, target_goals = self._loss(batch, h_t, h_next, h_u, h_goals, goals, stitch_rows, h_stitch)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -394,8 +390,14 @@ class ProgressField:
         h_u: torch.Tensor,
         h_goals: torch.Tensor,
         goals: _Goals,
+        stitch_rows: np.ndarray | None = None,
+        h_stitch: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
-        """``L_PF`` (eq. pf_loss) on one batch; ``h_goals`` holds each distinct terminal once."""
+        """``L_PF`` (eq. pf_loss) on one batch; ``h_goals`` holds each distinct terminal once.
+
+        ``stitch_rows`` / ``h_stitch``: the buffer rows and features of the ``"stitch"`` term's
+        goals, one per sample (needed when ``losses`` names it).
+        """
         cfg, device = self.config, self.device
         n = len(h_t)
         z_t, z_u, z_goals = self.head.embed(torch.cat([h_t, h_u, h_goals])).split([n, n, len(h_goals)])
@@ -434,6 +436,8 @@ class ProgressField:
                 )
             if "step" in cfg.losses:
                 terms["sub_step_loss"] = cfg.lambda_sub * step_calibration_loss(value_u, d_u, has_u, upper_only)
+        if "stitch" in cfg.losses:
+            terms["stitch_td_loss"] = self._stitch_loss(batch, z_t, zbar_next, h_stitch, stitch_rows)
         total = torch.stack(list(terms.values())).sum()
         with torch.no_grad():
             residual = td_residual(value_g, target_next_g, reached_g)
@@ -449,20 +453,25 @@ class ProgressField:
         return total, metrics, zbar_goals
 
     def _stitch_loss(
-        self, batch: TupleBatch, h_t: torch.Tensor, h_next: torch.Tensor, h_goals: torch.Tensor, goal_rows: np.ndarray
+        self,
+        batch: TupleBatch,
+        z_t: torch.Tensor,
+        zbar_next: torch.Tensor,
+        h_goals: torch.Tensor,
+        goal_rows: np.ndarray,
     ) -> torch.Tensor:
         """``lambda_stitch`` x eq. pf_td toward goals ``o_r`` drawn from any stored trajectory.
 
-        The bootstrap is exactly 0 where the chunk lands on ``o_r`` (``t+ == r``); elsewhere
-        the -1 per chunk pushes apart states that no stored path joins, and the expectile's
-        optimism carries the shortest joins through the target head, so distances stitch
-        across episodes (HILP's goal sampling, on the Progress Field's undiscounted TD).
+        ``z_t`` and ``zbar_next`` are the goal branch's online and target embeddings of
+        ``o_t`` and ``o_{t+}``; only the drawn goals are embedded here. The bootstrap is exactly
+        0 where the chunk lands on ``o_r`` (``t+ == r``); elsewhere the -1 per chunk pushes
+        apart states that no stored path joins, and the expectile's optimism carries the
+        shortest joins through the target head, so distances stitch across episodes (HILP's
+        goal sampling, on the Progress Field's undiscounted TD).
         """
-        n = len(h_t)
-        z_t, z_r = self.head.embed(torch.cat([h_t, h_goals])).split([n, n])
+        z_r = self.head.embed(h_goals)
         with torch.no_grad():
-            zbar_next, zbar_r = self.target_head.embed(torch.cat([h_next, h_goals])).split([n, n])
-            target_next = self.target_head.score(zbar_next, zbar_r)
+            target_next = self.target_head.score(zbar_next, self.target_head.embed(h_goals))
         reached = torch.as_tensor(batch.t_next == goal_rows, device=self.device)
         value = self.head.score(z_t, z_r)
         return self.config.lambda_stitch * expectile_td_loss(value, target_next, reached, self.config.expectile)

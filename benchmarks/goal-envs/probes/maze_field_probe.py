@@ -74,11 +74,12 @@ def cells(env, k=3):
     return sub, xy, {rc: bfs(rc) for rc in sub}
 
 
-def score(field, free, xy, dist):
+def score(field, free, xy, dist, unit=1):
+    """Mean Spearman of -V against the geodesic distance over goals, and the mean largest -V (times ``unit``)."""
     rhos, scale = [], []
     pts = np.array([xy[rc] for rc in free], np.float32)
     for g in free:
-        v = field.value(pts, np.array(xy[g], np.float32), target=True)
+        v = unit * field.value(pts, np.array(xy[g], np.float32), target=True)
         d = np.array([dist[g][rc] for rc in free])
         rhos.append(spearmanr(-v, d).correlation)
         scale.append(-v.min())
@@ -91,18 +92,9 @@ class RandomGoalField(ProgressField):
     rand_weight = 1.0
     rand_expectile = 0.7
 
-    def _random_rows(self, n: int) -> np.ndarray:
-        """``n`` buffer rows uniformly over every stored step, terminals included, of any trajectory."""
-        starts, transitions, *_ = self.buffer._index()
-        lengths = transitions + 1
-        cumulative = np.cumsum(lengths)
-        draw = self.rng.integers(0, cumulative[-1], size=n)
-        which = np.searchsorted(cumulative, draw, side="right")
-        return starts[which] + draw - (cumulative[which] - lengths[which])
-
-    def _loss(self, batch, h_t, h_next, h_u, h_goals, goals):
-        loss, metrics, target_goals = super()._loss(batch, h_t, h_next, h_u, h_goals, goals)
-        rand_g = self._random_rows(len(h_t))
+    def _loss(self, batch, h_t, h_next, h_u, h_goals, goals, *stitch):
+        loss, metrics, target_goals = super()._loss(batch, h_t, h_next, h_u, h_goals, goals, *stitch)
+        rand_g = self.buffer.sample_rows(len(h_t), self.rng)
         h_r = self._features(self.buffer.observations[rand_g], None)
         value = self.head.score(self.head.embed(h_t), self.head.embed(h_r))
         with torch.no_grad():

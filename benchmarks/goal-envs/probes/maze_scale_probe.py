@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 import torch
-from maze_field_probe import cells, collect
+from maze_field_probe import cells, collect, score
 from scipy.stats import spearmanr
 
 from pfrl_gym.progress.field import ProgressField
@@ -41,17 +41,6 @@ VARIANTS = {
     "tau05rand": {"target_tau": 0.05, "losses": ("td", "step", "sub", "stitch")},
 }
 EPISODES = {"long": (60, 300), "short": (360, 50)}  # (episodes, steps): the same 18k steps
-
-
-def score(field, free, xy, dist, unit):
-    rhos, scale = [], []
-    pts = np.array([xy[rc] for rc in free], np.float32)
-    for g in free:
-        v = unit * field.value(pts, np.array(xy[g], np.float32), target=True)
-        d = np.array([dist[g][rc] for rc in free])
-        rhos.append(spearmanr(-v, d).correlation)
-        scale.append(-v.min())
-    return float(np.nanmean(rhos)), float(np.mean(scale))
 
 
 if __name__ == "__main__":
