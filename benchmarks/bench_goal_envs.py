@@ -23,8 +23,11 @@ field, real ones included; ``n_sampled_goal`` 0 and 4); ``sac_progress_tau005`` 
 goal-env fields had before session 36 (0.005, the paper's; now 0.05) and without the ``"stitch"`` term;
 ``sac_progress_nostitch`` and ``sac_her_progress_nostitch``, the progress arms without the field's
 ``"stitch"`` term (expectile TD toward goals drawn from any stored episode, HILP's goal sampling), a
-wrapper default since session 36. The ``_terminal`` and ``_replay`` runs in ``benchmarks/goal-envs``
-predate both changes (target rate 0.005, no stitch; their ``result.json`` holds the field config).
+wrapper default since session 36; ``sac_progress_discounted`` and ``sac_her_progress_discounted``, the
+progress arms with the potential ``Phi = -(1 - gamma^d) / (1 - gamma)`` of the field's step count
+``d = -V`` (``potential="discounted"``) instead of ``Phi = V``. The ``_terminal`` and ``_replay`` runs
+in ``benchmarks/goal-envs`` predate both changes (target rate 0.005, no stitch; their ``result.json``
+holds the field config).
 
 Each run evaluates the deterministic policy on ``--eval-episodes`` fresh episodes (reset seeds
 10_000 + i, the same for every arm) at ``--curve-points`` points; success is the env's
@@ -65,12 +68,18 @@ VARIANT_ARMS = (
     "sac_her_progress_tau005",
     "sac_progress_nostitch",
     "sac_her_progress_nostitch",
+    "sac_progress_discounted",
+    "sac_her_progress_discounted",
 )
-#: field settings of the variant arms, by name suffix (the other arms use the wrapper's defaults)
-VARIANT_FIELDS: dict[str, dict] = {
-    "_terminal": {"success_targets": "terminal"},
-    "_tau005": {"target_tau": 0.005, "losses": ("td", "step", "sub")},  # the wrapper's field before session 36
-    "_nostitch": {"losses": ("td", "step", "sub")},  # TD toward each episode's own terminal and subgoals only
+#: wrapper options of the variant arms, by name suffix (the other arms use the wrapper's defaults)
+VARIANT_OPTIONS: dict[str, dict] = {
+    "_terminal": {"field_kwargs": {"success_targets": "terminal"}},
+    # the wrapper's field before session 36
+    "_tau005": {"field_kwargs": {"target_tau": 0.005, "losses": ("td", "step", "sub")}},
+    # TD toward each episode's own terminal and subgoals only
+    "_nostitch": {"field_kwargs": {"losses": ("td", "step", "sub")}},
+    # Phi = -(1 - gamma^d) / (1 - gamma) of the field's steps d, not Phi = V = -d
+    "_discounted": {"potential": "discounted"},
 }
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
@@ -126,8 +135,8 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     env = make_env(env_id)
     progress = "progress" in arm
     if progress:
-        field_kwargs = next((kw for suffix, kw in VARIANT_FIELDS.items() if arm.endswith(suffix)), {})
-        env = ProgressRewardWrapper(env, mode="add", gamma=0.99, field_kwargs=field_kwargs)
+        options = next((kw for suffix, kw in VARIANT_OPTIONS.items() if arm.endswith(suffix)), {})
+        env = ProgressRewardWrapper(env, mode="add", gamma=0.99, **options)
     kwargs = {}
     if arm.endswith("_replay"):
         from pfrl_gym.wrappers import ProgressReplayBuffer
@@ -181,6 +190,7 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     result = {
         "commit": git_commit(Path(__file__).resolve().parent),
         "field_config": dict(vars(env.progress_field.config)) if progress else None,
+        "potential": env.shaper.potential if progress else None,
         "env": env_id,
         "arm": arm,
         "seed": seed,

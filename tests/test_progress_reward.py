@@ -354,6 +354,39 @@ def test_discounted_shaping_is_potential_based_identity(pretrained_field):
         ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, gamma=0.0)
 
 
+def test_discounted_potential_is_potential_based_identity(pretrained_field):
+    gamma = 0.9
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), pretrained_field, mode="add", gamma=gamma, potential="discounted", learn=False
+    )
+    rng = np.random.default_rng(3)
+    infos, shaped = run_episode(env, lambda _: rng.uniform(-1, 1, 2).astype(np.float32), seed=5)
+    env_rewards = np.array([i["env_reward"] for i in infos[1:]])
+    potentials = -(1 - gamma ** np.maximum(-np.array([i["progress_value"] for i in infos]), 0)) / (1 - gamma)
+    steps = len(shaped)
+    discounts = gamma ** np.arange(steps)
+    expected = (
+        discounts @ env_rewards + gamma**steps * potentials[-1] - potentials[0] - (1 - gamma**steps) / (1 - gamma)
+    )
+    assert discounts @ shaped == pytest.approx(expected, abs=1e-3)
+    with pytest.raises(ValueError, match="potential"):
+        ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, potential="exponential")
+
+
+@pytest.mark.parametrize("gamma", [0.9, 1.0])
+def test_discounted_potential_gives_zero_advantage_along_a_shortest_path(gamma):
+    shaper = ProgressShaper(gym.spaces.Box(-1, 1, (2,)), gamma=gamma, potential="discounted")
+    distances = np.arange(6.0, -1.0, -1.0)  # a path that closes one step of distance per step
+    advantages = shaper._advantage(-distances[:-1], -distances[1:])
+    np.testing.assert_allclose(advantages, 0.0, atol=1e-9)
+    # standing still costs gamma^d (1 at gamma = 1, the paper's -1 per step), stepping away gamma^d (1 + gamma)
+    d = distances[:-1]
+    np.testing.assert_allclose(shaper._advantage(-d, -d), -(gamma**d), rtol=1e-9)
+    np.testing.assert_allclose(shaper._advantage(-d, -(d + 1)), -(gamma**d) * (1 + gamma), rtol=1e-9)
+    # at gamma = 1 it is the field's own V; a slightly positive V (field noise) counts as 0 steps
+    assert shaper.potential_of(np.array([0.3]))[0] == pytest.approx(0.0 if gamma < 1 else 0.3)
+
+
 @pytest.fixture(scope="module")
 def robotics_envs() -> None:
     """gymnasium-robotics' envs (FetchReach) registered, whichever test of the module runs first."""

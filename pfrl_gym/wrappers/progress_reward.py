@@ -65,9 +65,10 @@ from pfrl_gym.progress import ProgressField
 from pfrl_gym.progress.numpy_head import FieldSnapshot, supports_numpy
 from pfrl_gym.wrappers.success import read_success
 
-__all__ = ["ProgressRewardWrapper", "ProgressShaper", "MODES", "is_goal_space"]
+__all__ = ["ProgressRewardWrapper", "ProgressShaper", "MODES", "POTENTIALS", "is_goal_space"]
 
 MODES = ("add", "replace", "info")
+POTENTIALS = ("distance", "discounted")
 _FIRST_ENV = np.zeros(1, dtype=np.int64)  # the env index of a one-env shaper
 Features = Callable[[Any], np.ndarray]
 
@@ -86,8 +87,13 @@ class ProgressShaper:
         one from the first observation (``field_kwargs`` passed on).
     :param mode: ``"add"``, ``"replace"`` or ``"info"``.
     :param scale: multiplier of the advantage in the reward.
-    :param gamma: discount of the potential, ``A = -1 + gamma V(s') - V(s)``; pass the learner's
+    :param gamma: discount of the potential, ``A = -1 + gamma Phi(s') - Phi(s)``; pass the learner's
         discount for potential-based shaping under it (1: the paper's undiscounted form).
+    :param potential: ``Phi`` as a function of ``V`` (minus the field's steps to the goal, ``d = -V``):
+        ``"distance"``, ``Phi = V`` (eq. progress_advantage); ``"discounted"``, ``Phi = -(1 - gamma^d) /
+        (1 - gamma)``, the discounted return of ``d`` steps at the ``-1`` step cost, i.e. the optimal
+        value of the shaped task under the learner's ``gamma`` where ``d`` is the true distance. Both are
+        the same at ``gamma = 1``; see :meth:`potential_of`.
     :param learn: store finished episodes and update the field; ``False`` freezes it.
     :param features: ``obs -> vector`` for the state features; default: flatten the
         observation (``achieved_goal`` for goal envs).
@@ -114,6 +120,7 @@ class ProgressShaper:
         learn: bool = True,
         features: Features | None = None,
         gamma: float = 1.0,
+        potential: str = "distance",
         goal_features: Features | None = None,
         success_key: str | None = None,
         task: int | str = 0,
@@ -135,7 +142,10 @@ class ProgressShaper:
         self.field = progress_field
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        if potential not in POTENTIALS:
+            raise ValueError(f"unknown potential {potential!r}; choose one of {POTENTIALS}")
         self.mode, self.scale, self.learn, self.gamma = mode, float(scale), learn, float(gamma)
+        self.potential = potential
         self.features = features or self._default_features
         self.goal_features = goal_features or (lambda obs: np.asarray(obs["desired_goal"], np.float32))
         self.success_key = success_key
@@ -369,9 +379,23 @@ class ProgressShaper:
         if self.mode != "info":
             info["env_reward"] = float(np.float32(reward))
 
+    def potential_of(self, values: np.ndarray | float) -> np.ndarray | float:
+        """The shaping potential ``Phi`` of field values ``V`` (``potential`` in the class docstring).
+
+        ``"discounted"`` reads ``d = max(-V, 0)`` as steps to the goal and gives ``-(1 - gamma^d) /
+        (1 - gamma)``: a learner with discount ``gamma`` paying 1 per step values a state ``d``
+        shortest steps from the goal at exactly that, so with a true distance the shaped return
+        ``Q(s, a) - Phi(s)`` is the advantage (0 along shortest paths) and the critic fits a residual
+        near zero instead of ``d - (1 - gamma^d) / (1 - gamma)``, which grows to tens over a maze.
+        """
+        if self.potential == "distance" or self.gamma == 1.0:
+            return values
+        steps = np.maximum(-np.asarray(values, dtype=np.float64), 0.0)
+        return -(1.0 - self.gamma**steps) / (1.0 - self.gamma)
+
     def _advantage(self, values: np.ndarray, next_values: np.ndarray) -> np.ndarray:
-        """``A = -1 + gamma V(s') - V(s)`` (eq. progress_advantage for one step, discounted potential)."""
-        return -1.0 + self.gamma * next_values - values
+        """``A = -1 + gamma Phi(s') - Phi(s)`` (eq. progress_advantage for one step, discounted potential)."""
+        return -1.0 + self.gamma * self.potential_of(next_values) - self.potential_of(values)
 
     def _shape(self, rewards: np.ndarray, advantages: np.ndarray) -> np.ndarray:
         """The reward ``mode`` gives: ``r + scale A``, ``scale A`` or ``r``."""
