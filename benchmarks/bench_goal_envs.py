@@ -53,7 +53,7 @@ import numpy as np
 from _report import BENCHMARK_DIR, write_report
 
 ENV_STEPS = {  # default budgets per env
-    "PointMaze_UMaze-v3": 30_000,
+    "PointMaze_UMaze-v3": 20_000,  # every UMaze run in goal-envs/ (SAC + HER is at its plateau, ~0.8, by 12k)
     "PointMaze_Medium-v3": 100_000,
     "FetchReach-v4": 10_000,
     "FetchPush-v4": 200_000,

@@ -17,8 +17,10 @@ terms telescope: ``sum_t gamma^t (gamma V(s_{t+1}) - V(s_t) - 1) = gamma^T V(s_T
 progress_advantage). The ``V`` part therefore does not change which policy is optimal for a
 learner that discounts with the same ``gamma`` (pass the learner's, e.g. SAC's 0.99); the
 ``-1`` per step is the step cost that makes ``V`` count steps to the goal (it favours shorter
-episodes, as "reach the goal" already does). ``tests/test_progress_reward.py`` checks both
-identities numerically.
+episodes, as "reach the goal" already does). ``potential="discounted"`` shapes with
+``Phi = -(1 - gamma^d) / (1 - gamma)`` of the field's steps ``d = -V`` instead of ``V`` itself (the
+same identity with ``Phi`` in place of ``V``; equal at ``gamma = 1``). ``tests/test_progress_reward.py``
+checks the identities numerically.
 
 Hindsight replay. For a goal env the wrapper also has ``compute_reward(achieved_goal,
 desired_goal, info)``, the env's own reward shaped for any goal, so SB3's ``HerReplayBuffer``
