@@ -337,38 +337,33 @@ def test_goal_env_wrapper_values_match_the_torch_field(learn):
     assert field.num_updates == (2 + 3 * 3 if learn else 2)
 
 
-def test_discounted_shaping_is_potential_based_identity(pretrained_field):
+#: the potential each ``potential=`` option should shape with, written out from the docs (gamma 0.9)
+HAND_POTENTIALS = {
+    "distance": lambda values: values,
+    "discounted": lambda values: -(1 - 0.9 ** np.maximum(-values, 0)) / (1 - 0.9),
+}
+
+
+@pytest.mark.parametrize("potential", list(HAND_POTENTIALS))
+def test_discounted_shaping_is_potential_based_identity(pretrained_field, potential):
     gamma = 0.9
-    env = ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, mode="add", gamma=gamma, learn=False)
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), pretrained_field, mode="add", gamma=gamma, potential=potential, learn=False
+    )
     rng = np.random.default_rng(2)
     infos, shaped = run_episode(env, lambda _: rng.uniform(-1, 1, 2).astype(np.float32), seed=4)
     env_rewards = np.array([i["env_reward"] for i in infos[1:]])
-    values = np.array([i["progress_value"] for i in infos])
+    potentials = HAND_POTENTIALS[potential](np.array([i["progress_value"] for i in infos]))
     steps = len(shaped)
     discounts = gamma ** np.arange(steps)
-    # sum_t gamma^t (r_t + gamma V(s_{t+1}) - V(s_t) - 1)
-    #   = sum_t gamma^t r_t + gamma^T V(s_T) - V(s_0) - (1 - gamma^T) / (1 - gamma)
-    expected = discounts @ env_rewards + gamma**steps * values[-1] - values[0] - (1 - gamma**steps) / (1 - gamma)
-    assert discounts @ shaped == pytest.approx(expected, abs=1e-3)
-    with pytest.raises(ValueError, match="gamma"):
-        ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, gamma=0.0)
-
-
-def test_discounted_potential_is_potential_based_identity(pretrained_field):
-    gamma = 0.9
-    env = ProgressRewardWrapper(
-        gym.make(POINT_REACH), pretrained_field, mode="add", gamma=gamma, potential="discounted", learn=False
-    )
-    rng = np.random.default_rng(3)
-    infos, shaped = run_episode(env, lambda _: rng.uniform(-1, 1, 2).astype(np.float32), seed=5)
-    env_rewards = np.array([i["env_reward"] for i in infos[1:]])
-    potentials = -(1 - gamma ** np.maximum(-np.array([i["progress_value"] for i in infos]), 0)) / (1 - gamma)
-    steps = len(shaped)
-    discounts = gamma ** np.arange(steps)
+    # sum_t gamma^t (r_t + gamma Phi(s_{t+1}) - Phi(s_t) - 1)
+    #   = sum_t gamma^t r_t + gamma^T Phi(s_T) - Phi(s_0) - (1 - gamma^T) / (1 - gamma)
     expected = (
         discounts @ env_rewards + gamma**steps * potentials[-1] - potentials[0] - (1 - gamma**steps) / (1 - gamma)
     )
     assert discounts @ shaped == pytest.approx(expected, abs=1e-3)
+    with pytest.raises(ValueError, match="gamma"):
+        ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, gamma=0.0)
     with pytest.raises(ValueError, match="potential"):
         ProgressRewardWrapper(gym.make(POINT_REACH), pretrained_field, potential="exponential")
 
