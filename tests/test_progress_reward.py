@@ -126,6 +126,45 @@ def test_online_learning_schedule():
     assert env.progress_field.num_updates == 6
 
 
+def test_updates_per_step_schedule_counts_env_steps_after_learning_starts():
+    env = ProgressRewardWrapper(
+        gym.make(POINT_REACH), field_kwargs=SMALL_FIELD, updates_per_step=0.25, learning_starts=2, batch_size=16
+    )
+    policy = make_expert(env, noise=0.3, seed=0).act
+    lengths, updates = [], []
+    for seed in range(4):
+        lengths.append(len(run_episode(env, policy, seed)[1]))
+        updates.append(env.progress_field.num_updates)
+    # the first episode's steps come before learning_starts and buy nothing; after it, a quarter
+    # update per step, the fraction carried from one round to the next
+    expected = [0] + [int(0.25 * sum(lengths[1:k])) for k in range(2, 5)]
+    assert updates == expected and updates[-1] > 0
+
+
+def test_updates_per_step_counts_the_steps_of_every_env():
+    n_envs = 2
+    venv = ProgressRewardVecWrapper(
+        DummyVecEnv([lambda: gym.make(POINT_REACH)] * n_envs),
+        field_kwargs=SMALL_FIELD,
+        updates_per_step=0.5,
+        batch_size=16,
+    )
+    venv.seed(0)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    last_finish = None
+    for t in range(1, 121):
+        if venv.step(rng.uniform(-1, 1, (n_envs, 2)).astype(np.float32))[2].any():
+            last_finish = t
+    assert last_finish is not None
+    assert venv.progress_field.num_updates == int(0.5 * n_envs * last_finish)
+
+
+def test_updates_per_step_must_be_positive():
+    with pytest.raises(ValueError, match="updates_per_step must be positive"):
+        ProgressRewardWrapper(gym.make(POINT_REACH), updates_per_step=0)
+
+
 def test_hindsight_relabelling_of_failed_goal_env_episodes():
     gymnasium_robotics = pytest.importorskip("gymnasium_robotics")
     gym.register_envs(gymnasium_robotics)

@@ -104,6 +104,12 @@ class ProgressShaper:
     :param task: task key of the episodes (for prototypes).
     :param update_every: update the field after every this many finished episodes.
     :param gradient_steps: field updates per update round.
+    :param updates_per_step: when set, the field updates per env step (summed over envs) instead:
+        each round makes ``updates_per_step`` times the env steps since the previous round (the
+        fraction carried over), so the field's cost per env step is fixed whatever the episodes'
+        length (``gradient_steps`` is then unused). Steps before ``learning_starts`` buy none.
+        ``None`` (default): ``gradient_steps`` per round, i.e. per finished episode, which on a
+        50-step episode is one update per env step and on a 300-step one a sixth.
     :param batch_size: field batch size.
     :param learning_starts: finished episodes before the first update round.
     :param field_kwargs: keyword arguments of a field created here (``hidden_dim`` defaults to 256
@@ -128,6 +134,7 @@ class ProgressShaper:
         task: int | str = 0,
         update_every: int = 1,
         gradient_steps: int = 50,
+        updates_per_step: float | None = None,
         batch_size: int = 256,
         learning_starts: int = 1,
         field_kwargs: dict[str, Any] | None = None,
@@ -153,6 +160,13 @@ class ProgressShaper:
         self.success_key = success_key
         self.task = task
         self.update_every, self.gradient_steps = update_every, gradient_steps
+        if updates_per_step is not None and not updates_per_step > 0:
+            raise ValueError(
+                f"updates_per_step must be positive (or None for gradient_steps per round), got {updates_per_step}"
+            )
+        self.updates_per_step = updates_per_step
+        self._steps_since_round = 0  # env steps since the last update round (updates_per_step)
+        self._update_credit = 0.0  # the fraction of an update that the last round carried over
         self.batch_size, self.learning_starts = batch_size, learning_starts
         self.field_kwargs = dict(field_kwargs or {})
         # raw observations are low-dimensional: a 256-wide head costs a quarter of the paper's
@@ -331,6 +345,7 @@ class ProgressShaper:
             )
         self.values, self.ready = next_values, next_ready
         self.steps += 1
+        self._steps_since_round += self.n_envs
         for i in np.flatnonzero(dones):
             self._finish_episode(i, successes[i])
         return shaped
@@ -353,6 +368,7 @@ class ProgressShaper:
         self._record_step(0, state, advantage, next_value, ready, reward, info)
         self.values[0], self.ready[0] = next_value, next_ready
         self.steps += 1
+        self._steps_since_round += 1
         if done:
             self._finish_episode(0, success)
         return float(np.float32(self._shape(np.float32(reward), np.float32(advantage))))
@@ -467,10 +483,22 @@ class ProgressShaper:
         )
         field.add(trajectory)
         self.finished_episodes += 1
-        if self.finished_episodes >= self.learning_starts and self.finished_episodes % self.update_every == 0:
-            for _ in range(self.gradient_steps):
+        if self.finished_episodes < self.learning_starts:
+            self._steps_since_round = 0
+        elif self.finished_episodes % self.update_every == 0:
+            for _ in range(self._updates_due()):
                 self.last_metrics = field.update(self.batch_size)
             self._refresh_cached_values()
+
+    def _updates_due(self) -> int:
+        """Field updates of this round: ``gradient_steps``, or ``updates_per_step`` per env step since the last."""
+        if self.updates_per_step is None:
+            return self.gradient_steps
+        self._update_credit += self.updates_per_step * self._steps_since_round
+        self._steps_since_round = 0
+        due = int(self._update_credit)
+        self._update_credit -= due
+        return due
 
     def _refresh_cached_values(self) -> None:
         """Re-evaluate the values cached for running episodes after the field changed."""
