@@ -25,7 +25,9 @@ goal-env fields had before session 36 (0.005, the paper's; now 0.05) and without
 ``"stitch"`` term (expectile TD toward goals drawn from any stored episode, HILP's goal sampling), a
 wrapper default since session 36; ``sac_progress_discounted`` and ``sac_her_progress_discounted``, the
 progress arms with the potential ``Phi = -(1 - gamma^d) / (1 - gamma)`` of the field's step count
-``d = -V`` (``potential="discounted"``) instead of ``Phi = V``. The ``_terminal`` and ``_replay`` runs
+``d = -V`` (``potential="discounted"``) instead of ``Phi = V``; ``sac_progress_perstep`` and
+``sac_her_progress_perstep``, the progress arms with the field trained a quarter update per env step
+(``updates_per_step=0.25``) instead of 50 updates per finished episode. The ``_terminal`` and ``_replay`` runs
 in ``benchmarks/goal-envs`` predate both changes (target rate 0.005, no stitch; their ``result.json``
 holds the field config).
 
@@ -70,6 +72,8 @@ VARIANT_ARMS = (
     "sac_her_progress_nostitch",
     "sac_progress_discounted",
     "sac_her_progress_discounted",
+    "sac_progress_perstep",
+    "sac_her_progress_perstep",
 )
 #: wrapper options of the variant arms, by name suffix (the other arms use the wrapper's defaults)
 VARIANT_OPTIONS: dict[str, dict] = {
@@ -80,6 +84,8 @@ VARIANT_OPTIONS: dict[str, dict] = {
     "_nostitch": {"field_kwargs": {"losses": ("td", "step", "sub")}},
     # Phi = -(1 - gamma^d) / (1 - gamma) of the field's steps d, not Phi = V = -d
     "_discounted": {"potential": "discounted"},
+    # a quarter field update per env step, not 50 per finished episode (1 per step on Fetch's 50-step episodes)
+    "_perstep": {"updates_per_step": 0.25},
 }
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
@@ -191,6 +197,12 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
         "commit": git_commit(Path(__file__).resolve().parent),
         "field_config": dict(vars(env.progress_field.config)) if progress else None,
         "potential": env.shaper.potential if progress else None,
+        "field_schedule": (
+            {"gradient_steps": env.shaper.gradient_steps, "updates_per_step": env.shaper.updates_per_step}
+            if progress
+            else None
+        ),
+        "field_updates": env.progress_field.num_updates if progress else None,
         "env": env_id,
         "arm": arm,
         "seed": seed,
