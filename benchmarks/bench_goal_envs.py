@@ -27,9 +27,13 @@ wrapper default since session 36; ``sac_progress_discounted`` and ``sac_her_prog
 progress arms with the potential ``Phi = -(1 - gamma^d) / (1 - gamma)`` of the field's step count
 ``d = -V`` (``potential="discounted"``) instead of ``Phi = V``; ``sac_progress_perstep`` and
 ``sac_her_progress_perstep``, the progress arms with the field trained a quarter update per env step
-(``updates_per_step=0.25``) instead of 50 updates per finished episode. The ``_terminal`` and ``_replay`` runs
-in ``benchmarks/goal-envs`` predate both changes (target rate 0.005, no stitch; their ``result.json``
-holds the field config).
+(``updates_per_step=0.25``) instead of 50 updates per finished episode; ``sac_progress_gamma1`` and
+``sac_her_progress_gamma1``, the progress arms with the wrapper's own default ``gamma=1``: the reward
+gets the paper's undiscounted ``A = -1 + V(s') - V(s)``, which is not potential-based shaping under
+SAC's 0.99 (that adds ``(1 - 0.99) d(s')``, a reward for being far that makes the optimal action gap
+shrink as ``0.99^d``), but whose shortest-path steps score the most (0 each) for a true distance.
+The ``_terminal`` and ``_replay`` runs in ``benchmarks/goal-envs`` predate both changes (target rate
+0.005, no stitch; their ``result.json`` holds the field config).
 
 Each run evaluates the deterministic policy on ``--eval-episodes`` fresh episodes (reset seeds
 10_000 + i, the same for every arm) at ``--curve-points`` points; success is the env's
@@ -74,6 +78,8 @@ VARIANT_ARMS = (
     "sac_her_progress_discounted",
     "sac_progress_perstep",
     "sac_her_progress_perstep",
+    "sac_progress_gamma1",
+    "sac_her_progress_gamma1",
 )
 #: wrapper options of the variant arms, by name suffix (the other arms use the wrapper's defaults)
 VARIANT_OPTIONS: dict[str, dict] = {
@@ -86,6 +92,9 @@ VARIANT_OPTIONS: dict[str, dict] = {
     "_discounted": {"potential": "discounted"},
     # a quarter field update per env step, not 50 per finished episode (1 per step on Fetch's 50-step episodes)
     "_perstep": {"updates_per_step": 0.25},
+    # the paper's undiscounted A = -1 + V(s') - V(s) as the reward (the wrapper's default gamma), not
+    # potential-based shaping under SAC's 0.99
+    "_gamma1": {"gamma": 1.0},
 }
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
@@ -142,7 +151,7 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
     progress = "progress" in arm
     if progress:
         options = next((kw for suffix, kw in VARIANT_OPTIONS.items() if arm.endswith(suffix)), {})
-        env = ProgressRewardWrapper(env, mode="add", gamma=0.99, **options)
+        env = ProgressRewardWrapper(env, mode="add", **{"gamma": 0.99, **options})
     kwargs = {}
     if arm.endswith("_replay"):
         from pfrl_gym.wrappers import ProgressReplayBuffer
@@ -197,6 +206,7 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
         "commit": git_commit(Path(__file__).resolve().parent),
         "field_config": dict(vars(env.progress_field.config)) if progress else None,
         "potential": env.shaper.potential if progress else None,
+        "shaping_gamma": env.shaper.gamma if progress else None,
         "field_schedule": (
             {"gradient_steps": env.shaper.gradient_steps, "updates_per_step": env.shaper.updates_per_step}
             if progress
