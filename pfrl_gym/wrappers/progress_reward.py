@@ -89,8 +89,12 @@ class ProgressShaper:
         one from the first observation (``field_kwargs`` passed on).
     :param mode: ``"add"``, ``"replace"`` or ``"info"``.
     :param scale: multiplier of the advantage in the reward.
-    :param gamma: discount of the potential, ``A = -1 + gamma Phi(s') - Phi(s)``; pass the learner's
-        discount for potential-based shaping under it (1: the paper's undiscounted form).
+    :param gamma: discount of the potential, ``A = -1 + gamma Phi(s') - Phi(s)``; the learner's
+        discount makes the shaping potential-based under it (the learner's optimal policy unchanged,
+        and with it an action gap that shrinks as ``gamma^d`` at ``d`` steps from the goal); 1 (the
+        default) is the paper's undiscounted form, whose shortest-path steps score 0 and every other
+        step less, whatever the learner's discount. On PointMaze_UMaze plain SAC (gamma 0.99) ended
+        higher with 1 (0.88 vs 0.71 over 5 seeds, ``benchmarks/goal-envs/notes.md``, session 38).
     :param potential: ``Phi`` as a function of ``V`` (minus the field's steps to the goal, ``d = -V``):
         ``"distance"``, ``Phi = V`` (eq. progress_advantage); ``"discounted"``, ``Phi = -(1 - gamma^d) /
         (1 - gamma)``, the discounted return of ``d`` steps at the ``-1`` step cost, i.e. the optimal
