@@ -169,7 +169,7 @@ class ProgressShaper:
                 f"updates_per_step must be positive (or None for gradient_steps per round), got {updates_per_step}"
             )
         self.updates_per_step = updates_per_step
-        self._steps_since_round = 0  # env steps since the last update round (updates_per_step)
+        self._round_step = 0  # ``steps`` at the last update round (updates_per_step)
         self._update_credit = 0.0  # the fraction of an update that the last round carried over
         self.batch_size, self.learning_starts = batch_size, learning_starts
         self.field_kwargs = dict(field_kwargs or {})
@@ -349,7 +349,6 @@ class ProgressShaper:
             )
         self.values, self.ready = next_values, next_ready
         self.steps += 1
-        self._steps_since_round += self.n_envs
         for i in np.flatnonzero(dones):
             self._finish_episode(i, successes[i])
         return shaped
@@ -372,7 +371,6 @@ class ProgressShaper:
         self._record_step(0, state, advantage, next_value, ready, reward, info)
         self.values[0], self.ready[0] = next_value, next_ready
         self.steps += 1
-        self._steps_since_round += 1
         if done:
             self._finish_episode(0, success)
         return float(np.float32(self._shape(np.float32(reward), np.float32(advantage))))
@@ -488,7 +486,7 @@ class ProgressShaper:
         field.add(trajectory)
         self.finished_episodes += 1
         if self.finished_episodes < self.learning_starts:
-            self._steps_since_round = 0
+            self._round_step = self.steps
         elif self.finished_episodes % self.update_every == 0:
             for _ in range(self._updates_due()):
                 self.last_metrics = field.update(self.batch_size)
@@ -498,8 +496,9 @@ class ProgressShaper:
         """Field updates of this round: ``gradient_steps``, or ``updates_per_step`` per env step since the last."""
         if self.updates_per_step is None:
             return self.gradient_steps
-        self._update_credit += self.updates_per_step * self._steps_since_round
-        self._steps_since_round = 0
+        # each of ``steps`` steps all n_envs envs
+        self._update_credit += self.updates_per_step * (self.steps - self._round_step) * self.n_envs
+        self._round_step = self.steps
         due = int(self._update_credit)
         self._update_credit -= due
         return due
