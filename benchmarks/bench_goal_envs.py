@@ -31,7 +31,8 @@ progress arms with the potential ``Phi = -(1 - gamma^d) / (1 - gamma)`` of the f
 ``sac_her_progress_gamma1``, the progress arms with the wrapper's own default ``gamma=1``: the reward
 gets the paper's undiscounted ``A = -1 + V(s') - V(s)``, which is not potential-based shaping under
 SAC's 0.99 (that adds ``(1 - 0.99) d(s')``, a reward for being far that makes the optimal action gap
-shrink as ``0.99^d``), but whose shortest-path steps score the most (0 each) for a true distance.
+shrink as ``0.99^d``), but whose shortest-path steps score the most (0 each) for a true distance;
+``sac_progress_gamma1_perstep1``, that with one field update per env step (``updates_per_step=1``).
 The ``_terminal`` and ``_replay`` runs in ``benchmarks/goal-envs`` predate both changes (target rate
 0.005, no stitch; their ``result.json`` holds the field config).
 
@@ -80,6 +81,7 @@ VARIANT_ARMS = (
     "sac_her_progress_perstep",
     "sac_progress_gamma1",
     "sac_her_progress_gamma1",
+    "sac_progress_gamma1_perstep1",
 )
 #: wrapper options of the variant arms, by name suffix (the other arms use the wrapper's defaults)
 VARIANT_OPTIONS: dict[str, dict] = {
@@ -95,6 +97,9 @@ VARIANT_OPTIONS: dict[str, dict] = {
     # the paper's undiscounted A = -1 + V(s') - V(s) as the reward (the wrapper's default gamma), not
     # potential-based shaping under SAC's 0.99
     "_gamma1": {"gamma": 1.0},
+    # gamma 1 with one field update per env step (six times the default's on UMaze's 300-step timeouts): the
+    # field's scale grows about target_tau steps per update by TD, so its far corners resolve sooner
+    "_gamma1_perstep1": {"gamma": 1.0, "updates_per_step": 1.0},
 }
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
