@@ -194,6 +194,7 @@ def run_one(env_id: str, arm: str, seed: int, steps: int, curve_points: int, eva
                 if maze and field is not None and self.num_timesteps in map_steps:
                     maps.append((f"{self.num_timesteps:,} steps", *goal_value_grid(field, goal, -half, half)))
                 eval_seconds[0] += time.perf_counter() - start
+                print(f"{env_id} {arm} seed {seed}: {curve[-1][0]:,} steps, success {curve[-1][1]:.2f}", flush=True)
             return True
 
     start = time.perf_counter()
