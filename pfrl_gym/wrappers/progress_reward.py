@@ -496,7 +496,7 @@ class ProgressShaper:
         """Field updates of this round: ``gradient_steps``, or ``updates_per_step`` per env step since the last."""
         if self.updates_per_step is None:
             return self.gradient_steps
-        # each of ``steps`` steps all n_envs envs
+        # one ``steps`` tick (on_step / step_one) advances every one of the n_envs envs by an env step
         self._update_credit += self.updates_per_step * (self.steps - self._round_step) * self.n_envs
         self._round_step = self.steps
         due = int(self._update_credit)
