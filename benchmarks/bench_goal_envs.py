@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import multiprocessing
 import os
 import signal
@@ -255,6 +256,32 @@ def steps_to(curve: list, level: float = 0.8) -> int | None:
     return next((step for step, success in curve if success >= level), None)
 
 
+def median_steps_to(curves: list[list], level: float = 0.8) -> float:
+    """Median over all seeds of the env steps to ``level``, a seed that never gets there counting as infinite.
+
+    A median over only the seeds that got there flatters an arm that fails on the others (3 of 5 seeds at 10k
+    reads as 10k); counted so, it is infinite (never) unless more than half the seeds got there.
+    """
+    return float(np.median([math.inf if (s := steps_to(c, level)) is None else s for c in curves]))
+
+
+def no_later_than(env_id: str, arm: str, reference: str, results: dict) -> str:
+    """On how many seeds run by both arms ``arm`` reaches 0.8 at or before ``reference`` ("k/n").
+
+    Paired by seed (the same evaluation goals and env seeds); a seed where neither gets there counts as a tie,
+    one where only the reference gets there as a loss.
+    """
+    seeds = sorted(s for e, a, s in results if e == env_id and a == arm and (env_id, reference, s) in results)
+    if not seeds:
+        return "–"
+
+    def when(name: str, seed: int) -> float:
+        step = steps_to(results[env_id, name, seed]["curve"])
+        return math.inf if step is None else step
+
+    return f"{sum(when(arm, s) <= when(reference, s) for s in seeds)}/{len(seeds)}"
+
+
 def plot_curves(env_id: str, arms: list[str], results: dict) -> Path:
     from pfrl_gym.zoo.plot import plt
 
@@ -275,7 +302,10 @@ def plot_curves(env_id: str, arms: list[str], results: dict) -> Path:
     axis.set_title(env_id)
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
-    path = RUNS / f"curves_{env_id}.png"
+    # beside the report (this checkout's benchmarks/), not in RUNS: a run from another checkout that shares
+    # RUNS through PFRL_GOAL_ENV_RUNS plots only its own arms and must not overwrite the full report's curves
+    path = BENCHMARK_DIR / "goal-envs" / f"curves_{env_id}.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
@@ -284,8 +314,11 @@ def plot_curves(env_id: str, arms: list[str], results: dict) -> Path:
 
 def report(envs: list[str], arms: list[str], seeds: int, steps: int | None, command: str) -> None:
     results = load_results(envs, arms, seeds, steps)
-    rows = ["| env | arm | seeds | final success (mean ± std) | env steps to 0.8 (median; reached) | train s / run |"]
-    rows.append("|---|---|---:|---:|---:|---:|")
+    rows = [
+        "| env | arm | seeds | final success (mean ± std) | env steps to 0.8 (median, never = ∞; reached) "
+        "| to 0.8 no later than sac_her (paired seeds) | train s / run |"
+    ]
+    rows.append("|---|---|---:|---:|---:|---:|---:|")
     curves = []
     for env_id in envs:
         for arm in arms:
@@ -293,11 +326,13 @@ def report(envs: list[str], arms: list[str], seeds: int, steps: int | None, comm
             if not runs:
                 continue
             finals = np.array([r["final"] for r in runs])
-            reached = [s for s in (steps_to(r["curve"]) for r in runs) if s is not None]
-            to_08 = f"{int(np.median(reached)):,} ({len(reached)}/{len(runs)})" if reached else f"– (0/{len(runs)})"
+            reached = sum(steps_to(r["curve"]) is not None for r in runs)
+            median = median_steps_to([r["curve"] for r in runs])
+            to_08 = f"{'never' if math.isinf(median) else f'{median:,.0f}'} ({reached}/{len(runs)})"
             seconds = np.mean([r["train_seconds"] for r in runs])
             success = f"{finals.mean():.2f} ± {finals.std():.2f}"
-            rows.append(f"| {env_id} | {arm} | {len(runs)} | {success} | {to_08} | {seconds:.0f} |")
+            paired = no_later_than(env_id, arm, "sac_her", results) if arm != "sac_her" else "–"
+            rows.append(f"| {env_id} | {arm} | {len(runs)} | {success} | {to_08} | {paired} | {seconds:.0f} |")
             for r in runs:
                 points = " → ".join(f"{v:.2f}" for _, v in r["curve"])
                 at = ", ".join(f"{step // 1000}k" for step, _ in r["curve"])
