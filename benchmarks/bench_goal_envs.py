@@ -32,7 +32,9 @@ progress arms with the potential ``Phi = -(1 - gamma^d) / (1 - gamma)`` of the f
 gets the paper's undiscounted ``A = -1 + V(s') - V(s)``, which is not potential-based shaping under
 SAC's 0.99 (that adds ``(1 - 0.99) d(s')``, a reward for being far that makes the optimal action gap
 shrink as ``0.99^d``), but whose shortest-path steps score the most (0 each) for a true distance;
-``sac_progress_gamma1_perstep1``, that with one field update per env step (``updates_per_step=1``).
+``sac_progress_gamma1_perstep1``, that with one field update per env step (``updates_per_step=1``);
+``sac_progress_gamma1_tau0p2`` and ``sac_her_progress_gamma1_tau0p2``, the ``_gamma1`` arms with the
+field's target head at soft-update rate 0.2 (``field_kwargs={"target_tau": 0.2}``) instead of 0.05.
 The ``_terminal`` and ``_replay`` runs in ``benchmarks/goal-envs`` predate both changes (target rate
 0.005, no stitch; their ``result.json`` holds the field config).
 
@@ -83,6 +85,8 @@ VARIANT_ARMS = (
     "sac_progress_gamma1",
     "sac_her_progress_gamma1",
     "sac_progress_gamma1_perstep1",
+    "sac_progress_gamma1_tau0p2",
+    "sac_her_progress_gamma1_tau0p2",
 )
 #: wrapper options of the variant arms, by name suffix (the other arms use the wrapper's defaults)
 VARIANT_OPTIONS: dict[str, dict] = {
@@ -101,6 +105,10 @@ VARIANT_OPTIONS: dict[str, dict] = {
     # gamma 1 with one field update per env step (six times the default's on UMaze's 300-step timeouts): the
     # field's scale grows about target_tau steps per update by TD, so its far corners resolve sooner
     "_gamma1_perstep1": {"gamma": 1.0, "updates_per_step": 1.0},
+    # gamma 1 with the field's target head at soft-update rate 0.2 instead of 0.05: the scale grows by TD about
+    # target_tau steps per update, and offline on UMaze's random-walk data (probes/maze_scale_probe.log, session
+    # 40) rate 0.2 orders the maze at Spearman 0.95 after 500 updates where 0.05 needs 2000
+    "_gamma1_tau0p2": {"gamma": 1.0, "field_kwargs": {"target_tau": 0.2}},
 }
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000

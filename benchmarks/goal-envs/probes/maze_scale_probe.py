@@ -10,13 +10,15 @@ Fields (all the wrapper's goal-env field: td + step + sub, ``success_targets`` "
 ``default`` (target rate 0.005, H 1); ``tau02`` / ``tau05`` (target rate 0.02 / 0.05); ``chunk4`` / ``chunk8``
 (TD across 4 / 8 steps: ``t+ = t + H``, counts in chunks); ``tau05rand``: ``tau05`` plus
 the field's ``"stitch"`` term (expectile TD toward goals drawn from any stored episode; run 2 of the log
-used ``maze_field_probe.RandomGoalField``, the same term and draws, before the library had it).
+used ``maze_field_probe.RandomGoalField``, the same term and draws, before the library had it), the
+wrapper's goal-env field today; ``tau20rand`` / ``tau50rand``: the same at target rate 0.2 / 0.5.
 
 Data (first argument, default ``long``): ``long`` is ``maze_field_probe``'s 60 episodes of 300 steps;
 ``short`` is 360 episodes of 50 steps from the env's random starts, the same 18k steps in pieces
 shorter than the maze (so distances beyond 50 steps can only come from stitching across episodes).
 
-Run (from this folder): ``python maze_scale_probe.py [long|short] [variants] > maze_scale_probe.log``
+Run (from this folder): ``python maze_scale_probe.py [long|short] [--quick] [variants] > maze_scale_probe.log``
+(``--quick``: score at 500 / 1000 / 2000 updates instead of 1000 / 3000 / 6000).
 """
 
 import sys
@@ -39,13 +41,17 @@ VARIANTS = {
     "chunk4": {"chunk_size": 4},
     "chunk8": {"chunk_size": 8},
     "tau05rand": {"target_tau": 0.05, "losses": ("td", "step", "sub", "stitch")},
+    "tau20rand": {"target_tau": 0.2, "losses": ("td", "step", "sub", "stitch")},
+    "tau50rand": {"target_tau": 0.5, "losses": ("td", "step", "sub", "stitch")},
 }
+CHECKPOINTS = (1000, 3000, 6000)  # updates at which a field is scored; ``--quick`` scores at 500 / 1000 / 2000
 EPISODES = {"long": (60, 300), "short": (360, 50)}  # (episodes, steps): the same 18k steps
 
 
 if __name__ == "__main__":
     data = sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] in EPISODES else "long"
-    variants = [v for v in sys.argv[1:] if v not in EPISODES] or list(VARIANTS)
+    checkpoints = (500, 1000, 2000) if "--quick" in sys.argv else CHECKPOINTS
+    variants = [v for v in sys.argv[1:] if v not in EPISODES and v != "--quick"] or list(VARIANTS)
     env, trajs = collect(*EPISODES[data])
     print(f"data {data}: {len(trajs)} episodes, {sum(len(t) - 1 for t in trajs)} steps", flush=True)
     free, xy, dist = cells(env)
@@ -63,7 +69,7 @@ if __name__ == "__main__":
             field.add_trajectory(trajectory, True)
         unit = kwargs.get("chunk_size", 1)
         start, done = time.time(), 0
-        for checkpoint in (1000, 3000, 6000):
+        for checkpoint in checkpoints:
             while done < checkpoint:
                 field.update()
                 done += 1
