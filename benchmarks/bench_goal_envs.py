@@ -264,13 +264,19 @@ def steps_to(curve: list, level: float = 0.8) -> int | None:
     return next((step for step, success in curve if success >= level), None)
 
 
+def steps_or_never(curve: list, level: float = 0.8) -> float:
+    """:func:`steps_to`, with a run that never gets there at infinity (so it sorts and compares last)."""
+    step = steps_to(curve, level)
+    return math.inf if step is None else float(step)
+
+
 def median_steps_to(curves: list[list], level: float = 0.8) -> float:
     """Median over all seeds of the env steps to ``level``, a seed that never gets there counting as infinite.
 
     A median over only the seeds that got there flatters an arm that fails on the others (3 of 5 seeds at 10k
     reads as 10k); counted so, it is infinite (never) unless more than half the seeds got there.
     """
-    return float(np.median([math.inf if (s := steps_to(c, level)) is None else s for c in curves]))
+    return float(np.median([steps_or_never(c, level) for c in curves]))
 
 
 def no_later_than(env_id: str, arm: str, reference: str, results: dict) -> str:
@@ -282,12 +288,11 @@ def no_later_than(env_id: str, arm: str, reference: str, results: dict) -> str:
     seeds = sorted(s for e, a, s in results if e == env_id and a == arm and (env_id, reference, s) in results)
     if not seeds:
         return "–"
-
-    def when(name: str, seed: int) -> float:
-        step = steps_to(results[env_id, name, seed]["curve"])
-        return math.inf if step is None else step
-
-    return f"{sum(when(arm, s) <= when(reference, s) for s in seeds)}/{len(seeds)}"
+    wins = sum(
+        steps_or_never(results[env_id, arm, s]["curve"]) <= steps_or_never(results[env_id, reference, s]["curve"])
+        for s in seeds
+    )
+    return f"{wins}/{len(seeds)}"
 
 
 def plot_curves(env_id: str, arms: list[str], results: dict) -> Path:
