@@ -270,15 +270,6 @@ def steps_or_never(curve: list, level: float = 0.8) -> float:
     return math.inf if step is None else float(step)
 
 
-def median_steps_to(curves: list[list], level: float = 0.8) -> float:
-    """Median over all seeds of the env steps to ``level``, a seed that never gets there counting as infinite.
-
-    A median over only the seeds that got there flatters an arm that fails on the others (3 of 5 seeds at 10k
-    reads as 10k); counted so, it is infinite (never) unless more than half the seeds got there.
-    """
-    return float(np.median([steps_or_never(c, level) for c in curves]))
-
-
 def no_later_than(env_id: str, arm: str, reference: str, results: dict) -> str:
     """On how many seeds run by both arms ``arm`` reaches 0.8 at or before ``reference`` ("k/n").
 
@@ -339,8 +330,11 @@ def report(envs: list[str], arms: list[str], seeds: int, steps: int | None, comm
             if not runs:
                 continue
             finals = np.array([r["final"] for r in runs])
-            reached = sum(steps_to(r["curve"]) is not None for r in runs)
-            median = median_steps_to([r["curve"] for r in runs])
+            # the median over all seeds, a seed that never gets there at infinity: over only the seeds that got
+            # there it flatters an arm that fails on the others (3 of 5 seeds at 10k would read 10k)
+            to_level = [steps_or_never(r["curve"]) for r in runs]
+            reached = sum(math.isfinite(step) for step in to_level)
+            median = float(np.median(to_level))
             to_08 = f"{'never' if math.isinf(median) else f'{median:,.0f}'} ({reached}/{len(runs)})"
             seconds = np.mean([r["train_seconds"] for r in runs])
             success = f"{finals.mean():.2f} ± {finals.std():.2f}"
