@@ -191,7 +191,7 @@ class ProgressShaper:
             # 6000 updates; at 0.05 it reaches the scale, and orders the maze better than Euclidean
             # distance, after 3000); 0.2 is faster again (Spearman 0.95 at 500 updates) and got plain SAC to
             # 0.8 on UMaze in a median 10k env steps, not 18k, but over PointMaze_Medium's 100k it ended
-            # lower than 0.05 on 3 of 4 seeds (benchmarks/goal-envs/notes.md, session 41)
+            # lower than 0.05 on 4 of 5 seeds (benchmarks/goal-envs/notes.md, session 41)
             self.field_kwargs.setdefault("target_tau", 0.05)
         self.episodes: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
         self.goals: list[np.ndarray | None] = [None] * n_envs
