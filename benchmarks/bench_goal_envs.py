@@ -34,7 +34,8 @@ SAC's 0.99 (that adds ``(1 - 0.99) d(s')``, a reward for being far that makes th
 shrink as ``0.99^d``), but whose shortest-path steps score the most (0 each) for a true distance;
 ``sac_progress_gamma1_perstep1``, that with one field update per env step (``updates_per_step=1``);
 ``sac_progress_gamma1_tau0p2`` and ``sac_her_progress_gamma1_tau0p2``, the ``_gamma1`` arms with the
-field's target head at soft-update rate 0.2 (``field_kwargs={"target_tau": 0.2}``) instead of 0.05.
+field's target head at soft-update rate 0.2 (``field_kwargs={"target_tau": 0.2}``) instead of 0.05;
+``sac_progress_gamma1_tau0p1``, the rate between the two (0.2 won on UMaze and lost on Medium).
 The ``_terminal`` and ``_replay`` runs in ``benchmarks/goal-envs`` predate both changes (target rate
 0.005, no stitch; their ``result.json`` holds the field config).
 
@@ -87,6 +88,7 @@ VARIANT_ARMS = (
     "sac_progress_gamma1_perstep1",
     "sac_progress_gamma1_tau0p2",
     "sac_her_progress_gamma1_tau0p2",
+    "sac_progress_gamma1_tau0p1",
 )
 #: wrapper options of the variant arms, by name suffix (the other arms use the wrapper's defaults)
 VARIANT_OPTIONS: dict[str, dict] = {
@@ -109,6 +111,8 @@ VARIANT_OPTIONS: dict[str, dict] = {
     # target_tau steps per update, and offline on UMaze's random-walk data (probes/maze_scale_probe.log, session
     # 40) rate 0.2 orders the maze at Spearman 0.95 after 500 updates where 0.05 needs 2000
     "_gamma1_tau0p2": {"gamma": 1.0, "field_kwargs": {"target_tau": 0.2}},
+    # between the two: 0.2 met UMaze's 20k goal and ended below 0.05 on 4 of 5 Medium seeds (notes, session 41)
+    "_gamma1_tau0p1": {"gamma": 1.0, "field_kwargs": {"target_tau": 0.1}},
 }
 RUNS = Path(os.environ.get("PFRL_GOAL_ENV_RUNS", BENCHMARK_DIR / "goal-envs"))
 EVAL_SEED = 10_000
